@@ -23,9 +23,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 import control as ct
 
-from core.coprime import gamma_min, generalised_plant, ncfsyn, robustness_index
+from core.control import gamma_min, generalised_plant, ncfsyn, robust_sweep, robustness_index
 from core.plant import build_plant
-from core.robust import robust_sweep
 from core.session import load_session
 
 

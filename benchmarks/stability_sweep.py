@@ -4,7 +4,7 @@ Run: ``python benchmarks/stability_sweep.py [--speeds 0:100:1]``.
 
 Three ways to the same critical speeds, in one run:
 
-1. flaptui (`core.actions.run_stability`): the bridge in its lowest modes,
+1. flaptui (`core.stability.run_stability`): the bridge in its lowest modes,
    one small dense eigenproblem per speed, bisection on the unstable count;
 2. the baseline, the paper's direct approach: a dense eigen-decomposition of
    the full-order model ``E x' = A x`` (as ``E^-1 A``) at every speed step,
@@ -31,11 +31,9 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 import numpy as np
 
-from core import aeroelastic as ae
-from core.actions import run_stability
-from core.params import parse_speed_range
-from core.session import load_session
-from core.stability import GROWTH_TOL
+from core.aero import aeroelastic as ae
+from core.session import load_session, parse_speed_range
+from core.stability import GROWTH_TOL, run_stability
 
 
 def unstable_counts(values: np.ndarray) -> tuple[int, int]:

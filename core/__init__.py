@@ -10,9 +10,8 @@ The names a script needs most are importable from here::
 
 __version__ = "0.1.0"
 
-from core.coprime import ncfsyn, robustness_index
-from core.flap_loads import section_loads
-from core.theodorsen import circulation, theodorsen
+from core.aero import circulation, section_loads, theodorsen
+from core.control import ncfsyn, robustness_index
 
 __all__ = [
     "__version__",

@@ -1,8 +1,8 @@
 """The Textual design assistant.
 
 The app edits a session's raw data in forms generated from the parameter
-declarations (`core.params`), validates it as you type, runs the engine's
-action functions (`core.actions`) in background threads, and draws their
+declarations (`core.session.params`), validates it as you type, runs the engine's
+action functions (`core.jobs.actions`) in background threads, and draws their
 results with the plotting layer shared with the CLI (`flaptui.plots`).  It
 holds no numerics of its own.
 
@@ -45,29 +45,28 @@ from textual.widgets import (
 )
 from textual_plotext import PlotextPlot
 
-from core.actions import (
-    run_controller_map,
-    run_layout,
-    run_modes,
-    run_plant,
-    run_simulations,
-    run_stability,
-)
+from core.control import robust_sweep
 from core.errors import Cancelled, InputError, NumericalError
-from core.params import Session, Spec, field_specs, validate
+from core.jobs import run_controller_map, run_layout, run_simulations
+from core.plant import run_plant
 from core.review import result_record
-from core.robust import robust_sweep
 from core.session import (
+    Session,
+    Spec,
     bundled_folder,
     bundled_path,
+    field_specs,
     fingerprint,
     get_path,
     read_session_data,
     save_session,
     set_origin,
     set_path,
+    validate,
     write_atomic,
 )
+from core.stability import run_stability
+from core.structure import run_modes
 from flaptui import plots
 
 #: Form tabs: title and the key prefixes they hold.

@@ -1,4 +1,4 @@
-"""The `flaptui` command line: thin typer wrappers over `core.actions`.
+"""The `flaptui` command line: thin typer wrappers over `core.jobs.actions`.
 
 Each command loads the session (path or bundled name, with ``--set``
 overrides), calls one action function, and prints a rich table and plotext
@@ -20,10 +20,11 @@ import typer
 from rich.console import Console
 from rich.table import Table
 
-from core.actions import ModesResult, StabilityResult, run_modes, run_plant, run_stability
 from core.errors import Cancelled, InputError, NumericalError
-from core.params import Session, json_schema, parse_speed_range
-from core.session import load_session
+from core.plant import run_plant
+from core.session import Session, json_schema, load_session, parse_speed_range
+from core.stability import StabilityResult, run_stability
+from core.structure import ModesResult, run_modes
 from flaptui import plots
 
 app = typer.Typer(
@@ -395,7 +396,7 @@ def speed_list(text: str | None) -> list[float] | None:
     parsed = parse_speed_range(text)
     if not isinstance(parsed, dict) or parsed["step"] <= 0 or parsed["stop"] < parsed["start"]:
         raise fail(f"--speeds: expected start:stop:step with stop >= start, got {text!r}", 2)
-    from core.params import SpeedRange
+    from core.session import SpeedRange
 
     return SpeedRange(**parsed).values()
 
@@ -425,7 +426,7 @@ def robust(
 
     Positive feedback, as in the paper: u = K y, gamma = ||[K; I](I - P K)^-1 [P I]||.
     """
-    from core.robust import robust_sweep
+    from core.control import robust_sweep
 
     params = open_session(session, set_)
     wanted = speed_list(speeds)
@@ -498,7 +499,7 @@ def layout(
     set_: SetOpt = None,
 ) -> None:
     """Flap-layout study: up to which wind speed each flap count keeps gamma below a target."""
-    from core.actions import run_layout
+    from core.jobs import run_layout
 
     params = open_session(session, set_)
     try:

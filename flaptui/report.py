@@ -18,9 +18,8 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
-from core.params import Session
 from core.review import parameter_rows, result_status
-from core.session import fingerprint
+from core.session import Session, fingerprint
 from flaptui import __version__, plots
 
 

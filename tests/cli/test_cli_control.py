@@ -7,7 +7,7 @@ import json
 import numpy as np
 from typer.testing import CliRunner
 
-from core.coprime import gamma_min, robustness_index
+from core.control.coprime import gamma_min, robustness_index
 from flaptui.cli import app
 
 runner = CliRunner()

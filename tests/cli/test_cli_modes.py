@@ -6,7 +6,7 @@ import json
 
 from typer.testing import CliRunner
 
-from core.actions import run_modes
+from core.structure.analysis import run_modes
 from flaptui.cli import app
 
 runner = CliRunner()

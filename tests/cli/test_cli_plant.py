@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 from typer.testing import CliRunner
 
-from core.actions import run_stability
-from core.session import load_session
+from core.session.files import load_session
+from core.stability.analysis import run_stability
 from flaptui.cli import app
 
 runner = CliRunner()

@@ -1,4 +1,4 @@
-"""Glover-McFarlane synthesis and the coprime robustness index (core.coprime).
+"""Glover-McFarlane synthesis and the coprime robustness index (core.control.coprime).
 
 Independent routes used as references:
 - closed forms for first-order SISO plants (derived in docs/method-control.md),
@@ -20,7 +20,7 @@ import scipy.linalg as sla
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from core.coprime import (
+from core.control.coprime import (
     as_abcd,
     closed_loop,
     gamma_min,

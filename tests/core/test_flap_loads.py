@@ -1,4 +1,4 @@
-"""Tests of core.flap_loads: T-functions, geometry, time-domain split, harmonic loads.
+"""Tests of core.aero.flap_loads: T-functions, geometry, time-domain split, harmonic loads.
 
 The closed forms are checked against routes that share none of their code:
 the paper's plain-deck eq. 3-4, a direct transcription of the NACA 496 loads
@@ -17,7 +17,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from core.flap_loads import (
+from core.aero.flap_loads import (
     COORDINATES,
     LOADS,
     deck_flap_coefficients,
@@ -25,7 +25,7 @@ from core.flap_loads import (
     section_loads,
     t_functions,
 )
-from core.theodorsen import theodorsen
+from core.aero.theodorsen import theodorsen
 from tests.core.vortex_panel import vortex_load_matrix
 
 PI = math.pi

@@ -1,4 +1,4 @@
-"""Tests of core.flutter_derivatives: thin plate, CSV tables, sign check, Roger fit.
+"""Tests of core.aero.flutter_derivatives: thin plate, CSV tables, sign check, Roger fit.
 
 The thin-plate derivatives are checked against Theodorsen's loads written out
 here from reference/formulas.md (an independent route from the paper's
@@ -17,8 +17,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from core.errors import InputError
-from core.flutter_derivatives import (
+from core.aero.flutter_derivatives import (
     DERIVATIVE_NAMES,
     FlutterDerivatives,
     check_signs,
@@ -28,7 +27,8 @@ from core.flutter_derivatives import (
     save_table,
     thin_plate,
 )
-from core.theodorsen import theodorsen
+from core.aero.theodorsen import theodorsen
+from core.errors import InputError
 
 RHO = 1.225  # kg/m^3
 B = 31.0  # m, Great Belt deck width

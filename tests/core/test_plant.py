@@ -2,7 +2,7 @@
 
 Independent routes: the descriptor pencil of the paper's eq. 45-48, the
 stability analysis' state matrix, a direct frequency-domain solve of the same
-equations, and a second assembly from `core.flap_loads.section_loads` (exact
+equations, and a second assembly from `core.aero.flap_loads.section_loads` (exact
 C(k)) with the element loads integrated by Gauss quadrature.
 """
 
@@ -17,14 +17,14 @@ import pytest
 import scipy.io
 import scipy.linalg as sla
 
-from core import aeroelastic as ae
-from core.actions import run_stability
+from core.aero import aeroelastic as ae
+from core.aero.flap_loads import section_loads, t_functions
+from core.aero.theodorsen import theodorsen
 from core.errors import InputError
-from core.flap_loads import section_loads, t_functions
-from core.plant import build_plant, plant_equations
-from core.session import load_session
-from core.structure import DOFS_PER_NODE, RV, T, V, hermite_shapes, linear_shapes
-from core.theodorsen import theodorsen
+from core.plant.plant import build_plant, plant_equations
+from core.session.files import load_session
+from core.stability.analysis import run_stability
+from core.structure.assembly import DOFS_PER_NODE, RV, T, V, hermite_shapes, linear_shapes
 
 OMEGA = np.array([0.05, 0.3, 0.7, 1.0, 1.6, 3.0])  # rad/s, across the bridge's modes
 

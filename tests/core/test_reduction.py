@@ -1,4 +1,4 @@
-"""Balanced truncation of possibly unstable systems (core.reduction)."""
+"""Balanced truncation of possibly unstable systems (core.control.reduction)."""
 
 from __future__ import annotations
 
@@ -9,9 +9,9 @@ import numpy as np
 import pytest
 from slycot import ab09md
 
-from core.coprime import ncfsyn, robustness_blocks, robustness_index
+from core.control.coprime import ncfsyn, robustness_blocks, robustness_index
+from core.control.reduction import balanced_truncation, hankel_singular_values
 from core.errors import NumericalError
-from core.reduction import balanced_truncation, hankel_singular_values
 
 
 def unstable_system(seed: int = 3, n: int = 30, m: int = 2, p: int = 3, shift: float = 3.5):

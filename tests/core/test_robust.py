@@ -1,4 +1,4 @@
-"""Robust designs along the wind speed (core.robust), on the 2400 m design example.
+"""Robust designs along the wind speed (core.control.robust), on the 2400 m design example.
 
 Independent routes used as references:
 - the exported ``.npz`` files, loaded back and closed with ``robustness_index``;
@@ -27,12 +27,9 @@ import numpy as np
 import pytest
 import scipy.linalg as sla
 
-from core import robust
-from core.coprime import normalized_left_coprime, robustness_index
-from core.errors import Cancelled, InputError, NumericalError
-from core.params import validate
-from core.plant import build_plant
-from core.robust import (
+from core.control import robust
+from core.control.coprime import normalized_left_coprime, robustness_index
+from core.control.robust import (
     compensator_sweep,
     controller_frequency_response,
     design_controller,
@@ -41,7 +38,10 @@ from core.robust import (
     magnitude_map,
     robust_sweep,
 )
-from core.session import bundled_path
+from core.errors import Cancelled, InputError, NumericalError
+from core.plant.plant import build_plant
+from core.session.files import bundled_path
+from core.session.params import validate
 
 SECTION_SPEEDS = [47.4, 50.4, 53.4, 56.4, 59.4, 62.4, 65.4]  # flutter - 7 .. divergence - 2
 ABOVE_DIVERGENCE = 69.4  # divergence + 2 m/s

@@ -11,14 +11,21 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from core.errors import InputError
-from core.params import Cables, Session, field_specs, json_schema, reference_markdown, validate
-from core.session import (
+from core.session.files import (
     apply_overrides,
     bundled_names,
     fingerprint,
     load_session,
     save_session,
     set_path,
+)
+from core.session.params import (
+    Cables,
+    Session,
+    field_specs,
+    json_schema,
+    reference_markdown,
+    validate,
 )
 
 
@@ -199,7 +206,7 @@ def test_docs_hold_the_current_reference_table():
 
     doc = Path(__file__).parents[2] / "docs" / "sessions.md"
     assert reference_markdown() in doc.read_text(), (
-        "docs/sessions.md is out of date: regenerate with `python -m core.params`"
+        "docs/sessions.md is out of date: regenerate with `python -m core.session.params`"
     )
 
 

@@ -1,4 +1,4 @@
-"""Time responses from an initial twist (core.simulation), 2400 m design example.
+"""Time responses from an initial twist (core.simulation.response), 2400 m design example.
 
 Acceptance (paper Figs 19-20): at 61 m/s, between the open-loop flutter
 (54.43 m/s) and divergence (67.39 m/s) speeds, with 11 flaps and the
@@ -21,12 +21,12 @@ import numpy as np
 import pytest
 import scipy.linalg as sla
 
-from core.coprime import closed_loop
+from core.control.coprime import closed_loop
+from core.control.robust import design_controller
 from core.errors import InputError
-from core.plant import plant_equations
-from core.robust import design_controller
-from core.session import load_session
-from core.simulation import (
+from core.plant.plant import plant_equations
+from core.session.files import load_session
+from core.simulation.response import (
     FLAP_LIMIT_DEG,
     _Deck,
     _march,

@@ -8,10 +8,10 @@ import threading
 import numpy as np
 import pytest
 
-from core import aeroelastic as ae
-from core.actions import run_stability
+from core.aero import aeroelastic as ae
 from core.errors import Cancelled
-from core.session import load_session
+from core.session.files import load_session
+from core.stability.analysis import run_stability
 
 
 @pytest.fixture(scope="module")
@@ -128,8 +128,8 @@ def test_measured_table_relative_to_the_session(tmp_path):
     """A derivatives table next to the session file (here: the thin plate, as CSV)."""
     import json
 
-    from core.flutter_derivatives import save_table, thin_plate
-    from core.session import bundled_path
+    from core.aero.flutter_derivatives import save_table, thin_plate
+    from core.session.files import bundled_path
 
     save_table(thin_plate(np.geomspace(0.02, 8.0, 120)), tmp_path / "fd.csv", abscissa="Vr")
     data = json.loads(bundled_path("great-belt").read_text())

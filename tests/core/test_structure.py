@@ -10,9 +10,9 @@ import pytest
 import scipy.linalg
 from scipy.optimize import brentq
 
-from core.modes import natural_modes
-from core.params import Bridge, Cables, Girder
-from core.structure import assemble, cable_geometry, hermite_integral, hermite_mass
+from core.session.params import Bridge, Cables, Girder
+from core.structure.assembly import assemble, cable_geometry, hermite_integral, hermite_mass
+from core.structure.modes import natural_modes
 
 TINY = 1e-9
 
@@ -69,7 +69,7 @@ def freqs(bridge: Bridge, kind: str, count: int = 6) -> np.ndarray:
 
 def test_element_matrices_are_the_exact_integrals():
     # int N dx and int N N^T dx by Gauss quadrature of the shape functions
-    from core.structure import hermite_shapes
+    from core.structure.assembly import hermite_shapes
 
     length = 7.0
     xi, w = np.polynomial.legendre.leggauss(8)

@@ -1,4 +1,4 @@
-"""Tests of core.theodorsen: the exact function, its continuation, and every approximation.
+"""Tests of core.aero.theodorsen: the exact function, its continuation, and every approximation.
 
 Reference values come from outside the module (published tables, the
 paper's Bessel form, a Poisson-integral quadrature), never from the module's
@@ -19,7 +19,7 @@ from numpy.polynomial import polynomial as npoly
 from scipy.integrate import quad
 from scipy.special import jv, yv
 
-from core.theodorsen import (
+from core.aero.theodorsen import (
     ERROR_GRID_POINTS,
     K_MAX,
     K_MIN,

@@ -9,7 +9,7 @@ from pathlib import Path
 import pytest
 from textual.widgets import DataTable, Input, Static
 
-from core.session import bundled_path
+from core.session.files import bundled_path
 from flaptui.app import FlaptuiApp, FlaptuiCommands, ParamField
 
 SIZE = (120, 40)

@@ -20,7 +20,7 @@ from pathlib import Path
 from typing import Any
 
 from core.errors import InputError, Problem
-from core.params import Params, Session, Spec, resolve_block_type, validate
+from core.session.params import Params, Session, Spec, resolve_block_type, validate
 
 BUNDLED_PACKAGE = "core.bundled_sessions"
 
@@ -35,7 +35,7 @@ def bundled_folder() -> Path:
     try:
         return Path(str(resources.files(BUNDLED_PACKAGE)))
     except ModuleNotFoundError:
-        return Path(__file__).resolve().parents[1] / "sessions"
+        return Path(__file__).resolve().parents[2] / "sessions"
 
 
 def bundled_names() -> list[str]:

@@ -1,6 +1,6 @@
 """Open- and closed-loop time responses of the bridge from an initial twist (paper Figs 19-20).
 
-At a wind speed ``U`` the bridge plant (`core.plant.build_plant`, model
+At a wind speed ``U`` the bridge plant (`core.plant.plant.build_plant`, model
 ``"fe"``) is released from a sinusoidal twist of the main span,
 ``theta(x) = theta0 sin(pi (x - x_a) / L_main)`` (``theta0 =
 simulation.twist_deg`` at mid-span, zero at the towers and on the side
@@ -8,7 +8,7 @@ spans), at rest, with the aerodynamic lag states at zero:
 
 * open loop: the flaps stay at zero;
 * closed loop: the robust controller designed at that speed
-  (`core.robust.design_controller`, the reduced one when an order is given)
+  (`core.control.robust.design_controller`, the reduced one when an order is given)
   is switched on at ``t = 0`` with positive feedback ``u = K y`` and its own
   states at zero.
 
@@ -44,11 +44,10 @@ import numpy as np
 import scipy.linalg as sla
 from numpy.typing import NDArray
 
-from core.coprime import closed_loop
+from core.control import DesignedController, closed_loop, design_controller, design_request
 from core.errors import InputError, NumericalError, Problem
-from core.params import Session
 from core.plant import Plant, plant_equations
-from core.robust import DesignedController, design_controller, design_request
+from core.session import Session
 from core.structure import DOFS_PER_NODE, RV, T, V, hermite_shapes, linear_shapes
 
 #: Flap angle (deg) beyond which thin-aerofoil theory is no longer trusted.
@@ -458,7 +457,7 @@ def simulate(
         Wind speed (m/s), > 0.
     design
         ``"fe"`` or ``"diagonal"``: how the controller is designed at
-        ``speed`` (as `core.robust.design_controller`).
+        ``speed`` (as `core.control.robust.design_controller`).
     flaps, coverage
         Flapped-element count or main-span fraction; default the session's.
     order
@@ -522,7 +521,7 @@ def simulate_designed(
     time_step: float | None = None,
     twist_deg: float | None = None,
 ) -> SimulationResult:
-    """`simulate` with a controller already designed (`core.robust.design_controller`).
+    """`simulate` with a controller already designed (`core.control.robust.design_controller`).
 
     ``designed`` must be a bridge design (``"fe"`` or ``"diagonal"``) of this
     session; its reduced controller is simulated when it has one.  The flaps

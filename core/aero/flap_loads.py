@@ -55,8 +55,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from core.aero.theodorsen import theodorsen
 from core.errors import InputError, Problem
-from core.theodorsen import theodorsen
 
 #: Names of the generalised coordinates, in the order of the matrix columns.
 COORDINATES: tuple[str, ...] = ("h", "alpha", "beta_t", "beta_l")

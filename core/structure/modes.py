@@ -15,7 +15,7 @@ import scipy.linalg as la
 import scipy.sparse.linalg as sla
 
 from core.errors import NumericalError
-from core.structure import DOFS_PER_NODE, KIND_OF_DOF, L, StructuralModel, T, V
+from core.structure.assembly import DOFS_PER_NODE, KIND_OF_DOF, L, StructuralModel, T, V
 
 KIND_LETTER = {"vertical": "V", "torsional": "T", "lateral": "L"}
 KIND_NOUN = {"vertical": "vertical", "torsional": "torsion", "lateral": "lateral"}

@@ -1,9 +1,9 @@
 """The open-loop control plant: flap angles in, deck pitch out (paper section 4).
 
 At a wind speed ``U`` the deck-and-flaps loads of thin-aerofoil theory
-(`core.flap_loads`, paper eq. 29-44) act on the generalised coordinates
+(`core.aero.flap_loads`, paper eq. 29-44) act on the generalised coordinates
 ``eta`` of the 2-DOF section or of the bridge's lowest vertical and torsional
-modes (`core.aeroelastic`).  With ``p`` flap angles ``beta`` (massless flaps,
+modes (`core.aero.aeroelastic`).  With ``p`` flap angles ``beta`` (massless flaps,
 prescribed angles) the equations are the second-order form::
 
     M eta'' + C eta' + K eta + Mb beta'' + Cb beta' + Kb beta = L c
@@ -13,7 +13,7 @@ prescribed angles) the equations are the second-order form::
 ``M, C, K`` hold the structure plus the non-circulatory (added) terms of the
 deck, ``Mb, Cb, Kb`` the flaps' non-circulatory terms, and ``z`` the lag
 states of the rational circulation function ``C(s b / U)``, the same filter
-`core.aeroelastic.state_space_blocks` uses: its input ``v`` gets the flaps'
+`core.aero.aeroelastic.state_space_blocks` uses: its input ``v`` gets the flaps'
 circulatory input next to the deck's.  ``L`` maps the filter's channels to
 generalised forces (the identity on the modal basis; the load vector ``w``
 for the section, whose circulatory load is one scalar).
@@ -49,18 +49,20 @@ import numpy as np
 import scipy.linalg as sla
 from numpy.typing import ArrayLike, NDArray
 
-from core.aeroelastic import (
+from core.aero import (
     Basis,
+    FlapGeometry,
+    RationalC,
     ThinAerofoil,
     aero_model,
+    deck_flap_coefficients,
+    flap_geometry,
     modal_basis,
     resolve_section,
     section_basis,
 )
 from core.errors import InputError, Problem
-from core.flap_loads import FlapGeometry, deck_flap_coefficients, flap_geometry
-from core.params import Flaps, Session
-from core.session import write_atomic_with
+from core.session import Flaps, Session, write_atomic_with
 from core.structure import (
     DOFS_PER_NODE,
     RV,
@@ -71,10 +73,9 @@ from core.structure import (
     hermite_mass,
     linear_mass,
 )
-from core.theodorsen import RationalC
 
 MODELS = ("fe", "section")
-_TRAIL, _LEAD = 2, 3  # flap columns of core.flap_loads' q = [h, alpha, beta_t, beta_l]
+_TRAIL, _LEAD = 2, 3  # flap columns of core.aero.flap_loads' q = [h, alpha, beta_t, beta_l]
 
 
 # --------------------------------------------------------------------------
@@ -820,7 +821,7 @@ def build_plant(
         ``"section"``: the 2-DOF section (`resolve_section`) with one pair of
         flaps.
     flaps
-        ``None``: the session's ``flaps`` block; a `core.params.Flaps` block;
+        ``None``: the session's ``flaps`` block; a `core.session.params.Flaps` block;
         an ``int``: that many flapped elements (the session's widths); a
         sequence of mesh element indices: exactly those elements.
 

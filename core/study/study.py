@@ -3,7 +3,7 @@
 A study varies session keys over lists or ranges of values (``--vary
 flaps.count=5,11,19``), takes the cartesian product of the variations, and
 runs at every grid point the open-loop stability of the bridge (flutter and
-divergence speeds) and a robust design along the wind speed (`core.robust`),
+divergence speeds) and a robust design along the wind speed (`core.control.robust`),
 from which it reads the highest wind speed up to which the robustness index
 stays at or below a target (the flap-layout question, paper Fig. 16c).
 
@@ -21,7 +21,7 @@ The pieces, each usable on its own:
   and ``resume=True`` skips the points already done.
 
 Dask (``distributed``) is imported inside the functions that use it: importing
-`core.study` pulls in neither Dask nor ``click``.  Method notes, the results
+`core.study.study` pulls in neither Dask nor ``click``.  Method notes, the results
 file format, cluster use and measured costs: ``docs/studies.md``.
 """
 
@@ -47,7 +47,8 @@ from pathlib import Path
 from typing import Any
 
 from core.errors import Cancelled, InputError, NumericalError, Problem
-from core.params import (
+from core.jsonsafe import finite_or_none as _finite
+from core.session import (
     ControlSpeeds,
     Params,
     Session,
@@ -55,9 +56,9 @@ from core.params import (
     field_specs,
     parse_speed_range,
     resolve_block_type,
+    set_path,
     validate,
 )
-from core.session import set_path
 
 #: Version of the record layout (part of every point fingerprint).
 STUDY_FORMAT = 1
@@ -344,7 +345,7 @@ def check_grid(
 
     Besides the session's own validation (ranges, cross-checks), with
     ``settings`` each valid point is checked against the study's design: the
-    design request (`core.robust.design_request`), the design speeds (> 0),
+    design request (`core.control.robust.design_request`), the design speeds (> 0),
     thin-aerofoil theory (the flap loads need it) and, for the ``"fe"`` and
     ``"diagonal"`` designs, the flapped elements (``flaps.count`` or
     ``flaps.coverage`` within the main span).  Returns ``[]`` when every
@@ -501,7 +502,7 @@ def resolve_settings(session: Session, settings: Mapping[str, Any]) -> dict[str,
 
 def design_problems(session: Session, settings: Mapping[str, Any]) -> list[Problem]:
     """Problems that would stop the design of a valid session (cheap checks only)."""
-    from core import robust
+    from core.control import robust
 
     resolved = resolve_settings(session, settings)
     problems: list[Problem] = []
@@ -578,7 +579,7 @@ def study_fingerprint(
 
 @functools.lru_cache(maxsize=1)
 def engine_version() -> str:
-    """``<flaptui version>+<hash of core/*.py>``: equal on every machine running the same code."""
+    """``<flaptui version>+<hash of the engine sources>``: equal wherever the same code runs."""
     try:
         from importlib.metadata import PackageNotFoundError, version
 
@@ -589,8 +590,9 @@ def engine_version() -> str:
     except ImportError:  # pragma: no cover
         release = "source"
     digest = hashlib.sha256()
-    for path in sorted(Path(__file__).parent.glob("*.py")):
-        digest.update(path.name.encode())
+    engine = Path(__file__).resolve().parents[1]
+    for path in sorted(engine.rglob("*.py")):
+        digest.update(path.relative_to(engine).as_posix().encode())
         digest.update(path.read_bytes())
     return f"{release}+{digest.hexdigest()[:12]}"
 
@@ -668,22 +670,12 @@ def blas_threads(count: int = 1) -> Iterator[None]:
                     put(previous)
 
 
-def _finite(value: Any) -> float | None:
-    if value is None:
-        return None
-    try:
-        number = float(value)
-    except (TypeError, ValueError):
-        return None
-    return number if math.isfinite(number) else None
-
-
 def target_speed(
     speeds: Sequence[float], gamma: Sequence[float | None], target: float
 ) -> tuple[float | None, str, str]:
     """Highest wind speed up to which ``gamma <= target``: ``(speed, kind, note)``.
 
-    The layout rule of `core.robust.limit_speed` (read upward from the lowest
+    The layout rule of `core.control.robust.limit_speed` (read upward from the lowest
     speed; the last speed before gamma first exceeds the target or has no
     stabilising controller; a crossing to a finite gamma is interpolated
     linearly).  ``kind``: ``"interpolated"``, ``"last-speed"`` (the next speed
@@ -691,7 +683,7 @@ def target_speed(
     the true limit is at least the last speed) or ``"none"`` (speed ``None``:
     the lowest speed already fails).
     """
-    from core.robust import limit_speed
+    from core.control import limit_speed
 
     pairs = sorted(zip(speeds, gamma, strict=True), key=lambda p: p[0])
     if not pairs:
@@ -750,10 +742,10 @@ def run_point(
 
     A pure function of plain data, safe to ship to a Dask worker: it
     validates ``data``, limits BLAS to one thread (`blas_threads`), runs
-    `core.actions.run_stability` (``settings["model"]``, default the bridge
+    `core.stability.run_stability` (``settings["model"]``, default the bridge
     ``"fe"``; ``cross_check=False``) over ``stability_speeds`` (default
     ``analysis.speeds``) for the first flutter and divergence speeds, and
-    `core.robust.robust_sweep` (``design``, ``speeds``, ``gamma_factor``,
+    `core.control.robust.robust_sweep` (``design``, ``speeds``, ``gamma_factor``,
     ``order``; defaults from ``control``) for the robustness index against the
     wind speed, and reads `target_speed` at ``target_gamma``.
 
@@ -849,7 +841,7 @@ def _stability(
     resolved: Mapping[str, Any],
     cancel: threading.Event | None,
 ) -> None:
-    from core.actions import run_stability
+    from core.stability import run_stability
 
     result = run_stability(
         session,
@@ -869,7 +861,7 @@ def _robust(
     resolved: Mapping[str, Any],
     cancel: threading.Event | None,
 ) -> None:
-    from core.robust import robust_sweep
+    from core.control import robust_sweep
 
     result = robust_sweep(
         session,

@@ -30,7 +30,7 @@ import scipy.linalg as sla
 from scipy.linalg import lapack
 from slycot import sb03od
 
-from core.coprime import SystemLike, as_abcd, as_statespace, hinf_norm
+from core.control.coprime import SystemLike, as_abcd, as_statespace, hinf_norm
 from core.errors import InputError, NumericalError
 
 _EPS = np.finfo(float).eps

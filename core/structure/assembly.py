@@ -33,7 +33,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import scipy.sparse as sp
 
-from core.params import GRAVITY, Bridge
+from core.session import GRAVITY, Bridge
 
 DOF_NAMES = ("v", "rv", "l", "rl", "u", "t")
 V, RV, L, RL, U, T = range(6)

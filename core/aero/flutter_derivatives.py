@@ -43,8 +43,8 @@ import numpy as np
 from numpy.typing import ArrayLike
 from scipy.optimize import least_squares
 
+from core.aero.theodorsen import theodorsen
 from core.errors import InputError, Problem
-from core.theodorsen import theodorsen
 
 __all__ = [
     "DERIVATIVE_NAMES",

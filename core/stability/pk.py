@@ -1,7 +1,7 @@
 """The p-k method with the exact Theodorsen function: the independent check.
 
 Unlike the state-space model, no rational approximation of ``C(k)`` is used:
-at each trial frequency the exact loads (`core.flap_loads.section_loads`)
+at each trial frequency the exact loads (`core.aero.flap_loads.section_loads`)
 are evaluated at ``k = omega b / U`` and split into a stiffness part
 (real) and a damping part (imaginary / omega); the eigenvalue of the branch
 is iterated until its frequency reproduces ``k``.  On the stability boundary
@@ -15,9 +15,8 @@ from __future__ import annotations
 import numpy as np
 from scipy.optimize import brentq
 
-from core.aeroelastic import Basis
+from core.aero import Basis, section_loads
 from core.errors import NumericalError
-from core.flap_loads import section_loads
 
 
 def _aero_matrix(basis: Basis, k: float, *, half_chord: float, rho: float, U: float):

@@ -33,13 +33,14 @@ from dataclasses import dataclass, field
 import numpy as np
 import scipy.sparse as sp
 
+from core.aero.flap_loads import deck_flap_coefficients
+from core.aero.theodorsen import RationalC, approximation
 from core.errors import InputError, NumericalError
-from core.flap_loads import deck_flap_coefficients
-from core.modes import Modes, natural_modes, rayleigh_damping
-from core.params import Session
+from core.session import Session
 from core.structure import (
     DOFS_PER_NODE,
     RV,
+    Modes,
     StructuralModel,
     T,
     V,
@@ -47,8 +48,9 @@ from core.structure import (
     hermite_linear_mass,
     hermite_mass,
     linear_mass,
+    natural_modes,
+    rayleigh_damping,
 )
-from core.theodorsen import RationalC, approximation
 
 PAIRS = ("hh", "ha", "ah", "aa")
 
@@ -276,7 +278,7 @@ class FlutterDerivativeLoads:
     """Roger's approximation of the flutter-derivative loads (paper eq. 23-28)."""
 
     width: float
-    fit: object  # core.flutter_derivatives.RogerFit
+    fit: object  # core.aero.flutter_derivatives.RogerFit
     warnings: tuple[str, ...] = ()  # sign and normalisation checks of a measured table
     source: str = "thin plate"
 
@@ -316,7 +318,7 @@ def aero_model(session: Session, theory: str | None = None, half_chord: float | 
             b, session.aero.rho, approximation(session.aero.circulation, session.aero.fit_order)
         )
     if theory == "flutter-derivatives":
-        from core.flutter_derivatives import load_table, roger_fit, thin_plate
+        from core.aero.flutter_derivatives import load_table, roger_fit, thin_plate
 
         if session.aero.derivatives_table:
             from core.session import resolve_relative

@@ -21,8 +21,7 @@ import numpy as np
 from scipy.optimize import linear_sum_assignment
 
 from core.errors import Cancelled
-
-Progress = Callable[[int, int, str], None]
+from core.progress import Progress
 
 #: An eigenvalue with |Im| below this (rad/s) counts as real.
 REAL_TOL = 1e-6

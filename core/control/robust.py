@@ -8,7 +8,7 @@ Every controller here follows design.md's **positive feedback** convention,
     gamma = || [K; I] (I - P K)^-1 [P  I] ||_inf  >= 1.
 
 The reported ``gamma`` is always the **achieved** index of the controller on
-the plant it is closed around (`core.coprime.robustness_index`); the level the
+the plant it is closed around (`core.control.coprime.robustness_index`); the level the
 synthesis was asked for, ``gamma_design = gamma_factor * gamma_min`` of the
 synthesis plant, is reported next to it.  ``None`` means "no stabilising
 controller" (synthesis failed, or the loop is unstable), never NaN.
@@ -16,7 +16,7 @@ controller" (synthesis failed, or the loop is unstable), never NaN.
 Designs (`DESIGNS`):
 
 ``"section"``
-    Glover-McFarlane (`core.coprime.ncfsyn`) on the 2-DOF section plant; the
+    Glover-McFarlane (`core.control.coprime.ncfsyn`) on the 2-DOF section plant; the
     index is measured on that section plant.
 ``"diagonal"``
     The section controller of that speed applied to every flapped element of
@@ -27,7 +27,7 @@ Designs (`DESIGNS`):
     ``ncfsyn`` directly on the bridge plant (all flapped elements at once).
 
 With ``order`` the controller is reduced by balanced truncation
-(`core.reduction.balanced_truncation`; for ``"diagonal"`` the per-element
+(`core.control.reduction.balanced_truncation`; for ``"diagonal"`` the per-element
 section compensator is reduced) and ``gamma_reduced`` is the achieved index of
 the reduced controller on the same plant.
 
@@ -42,7 +42,7 @@ import numbers
 import os
 import threading
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -52,14 +52,15 @@ import numpy as np
 import scipy.linalg as sla
 from numpy.typing import ArrayLike, NDArray
 
-from core.coprime import SystemLike, as_abcd, gamma_min, ncfsyn, robustness_index
-from core.errors import Cancelled, InputError, NumericalError, Problem
-from core.params import Flaps, Session
+from core.control.coprime import SystemLike, as_abcd, gamma_min, ncfsyn, robustness_index
+from core.control.reduction import ReductionReport, balanced_truncation
+from core.errors import InputError, NumericalError, Problem
+from core.jsonsafe import finite_or_none as _finite
 from core.plant import Plant, build_plant, flapped_elements
-from core.reduction import ReductionReport, balanced_truncation
-from core.session import write_atomic_with
-
-Progress = Callable[[int, int, str], None]
+from core.progress import Progress
+from core.progress import check_cancel as _check_cancel
+from core.session import Flaps, Session, write_atomic_with
+from core.stability import run_stability
 
 DESIGNS = ("section", "diagonal", "fe")
 
@@ -73,19 +74,6 @@ OPEN_LOOP_STEP = 1.0
 # --------------------------------------------------------------------------
 # Small helpers
 # --------------------------------------------------------------------------
-
-
-def _check_cancel(cancel: threading.Event | None) -> None:
-    if cancel is not None and cancel.is_set():
-        raise Cancelled("cancelled")
-
-
-def _finite(value: float | None) -> float | None:
-    """``value`` as a float, or ``None`` when missing or not finite (no NaN/inf in JSON)."""
-    if value is None:
-        return None
-    value = float(value)
-    return value if math.isfinite(value) else None
 
 
 def _zero_controller(plant: Plant) -> tuple[NDArray, ...]:
@@ -647,7 +635,7 @@ def _speed(speed: float) -> float:
 
 @dataclass(frozen=True)
 class OpenLoopCritical:
-    """Open-loop critical speeds of one model (`core.actions.run_stability`).
+    """Open-loop critical speeds of one model (`core.stability.run_stability`).
 
     Attributes
     ----------
@@ -695,7 +683,6 @@ def open_loop_critical(
     steps of `OPEN_LOOP_STEP`; about 0.1 s for the section and 1.2 s for the
     bridge up to 80 m/s.
     """
-    from core.actions import run_stability
 
     steps = max(1, math.ceil(stop / OPEN_LOOP_STEP - 1e-9))
     speeds = [round(min(i * OPEN_LOOP_STEP, stop), 10) for i in range(steps + 1)]

@@ -11,8 +11,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any
 
-from core.params import Session, field_specs
-from core.session import fingerprint, get_path, read_session_data
+from core.session import Session, field_specs, fingerprint, get_path, read_session_data
 
 
 def result_record(
@@ -114,8 +113,7 @@ def reference_values() -> dict[str, Any]:
     out of the file), and the bridge block, which has no defaults, holds the
     paper's Table I.
     """
-    from core.params import validate
-    from core.session import bundled_path
+    from core.session import bundled_path, validate
 
     data, _ = read_session_data(bundled_path("great-belt"))
     return _flat(validate(data).to_dict())
