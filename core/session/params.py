@@ -780,6 +780,12 @@ class Control(Params):
     target_gamma: float = param(
         6.0, kind="float", doc="robustness target for layout studies", gt=1, le=1e6
     )
+    layout_design: str = param(
+        "fe",
+        kind="choice",
+        choices=("fe", "diagonal"),
+        doc="design used by the flap-layout study (a bridge design: the flap count matters)",
+    )
     speeds: ControlSpeeds = block(ControlSpeeds)
     plant_speed: float = param(
         60.0,
@@ -833,6 +839,12 @@ class Simulation(Params):
 
     speeds: tuple[float, ...] = param(
         (55.0, 62.0, 70.0, 77.0), kind="floats", unit="m/s", doc="wind speeds simulated", ge=0
+    )
+    design: str = param(
+        "fe",
+        kind="choice",
+        choices=("section", "diagonal", "fe"),
+        doc="controller design closed around the bridge in the simulation",
     )
     duration: float = param(60.0, kind="float", unit="s", doc="simulated time", gt=0, le=3600)
     time_step: float = param(0.05, kind="float", unit="s", doc="output time step", gt=0, le=10)

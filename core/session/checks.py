@@ -1,0 +1,73 @@
+"""One validation path for values that override a session key.
+
+A command-line flag, an app field and a request object that stands for a
+session key are all checked here, with that key's own `Spec` (same limits,
+same message, the key named), so they accept exactly what the session file
+accepts.  Values with no session key (an export path, a worker count) are
+checked with a `Spec` of their own through `check_field`.
+"""
+
+from __future__ import annotations
+
+import copy
+from collections.abc import Mapping
+from typing import Any
+
+from core.errors import InputError, Problem
+from core.session.files import set_path
+from core.session.params import Params, Session, Spec, resolve_block_type, validate
+
+
+def check_field(name: str, spec: Spec, value: Any) -> Any:
+    """``value`` converted by `spec`, or `InputError` naming ``name``."""
+    converted, error = spec.check(value)
+    if error:
+        raise InputError(Problem(name, error))
+    return converted
+
+
+def key_spec(key: str) -> Spec:
+    """The `Spec` of one leaf session key (`InputError` for an unknown key)."""
+    target = resolve_block_type(key)
+    if not isinstance(target, Spec):
+        raise InputError(Problem(key, "not a session parameter (see `flaptui schema`)"))
+    return target
+
+
+def check_key(key: str, value: Any) -> Any:
+    """``value`` checked and converted as the session key ``key`` would be."""
+    return check_field(key, key_spec(key), value)
+
+
+def speed_range(key: str, raw: Any) -> list[float]:
+    """The speeds of a range given for the block ``key`` (e.g. ``control.speeds``).
+
+    ``raw`` is ``"start:stop:step"``, ``[start, stop, step]`` or a mapping,
+    checked by that block's own fields and cross-checks.
+    """
+    block = resolve_block_type(key)
+    if not (isinstance(block, type) and issubclass(block, Params) and hasattr(block, "values")):
+        raise InputError(Problem(key, "not a speed range of the session"))
+    problems: list[Problem] = []
+    built = block.from_dict(block.coerce(raw), problems)
+    if problems or built is None:
+        raise InputError(problems or [Problem(key, "expected start:stop:step")])
+    return built.values()
+
+
+def with_values(session: Session, values: Mapping[str, Any]) -> Session:
+    """A copy of `session` with the dotted keys in `values` set, validated as a whole.
+
+    Every problem names its session key; the copy keeps the folder that
+    relative paths in the session are resolved against.
+    """
+    if not values:
+        return session
+    data = copy.deepcopy(session.to_dict())
+    for key, value in values.items():
+        set_path(data, key, value)
+    updated = validate(data)
+    origin = getattr(session, "_origin", None)
+    if origin is not None:
+        object.__setattr__(updated, "_origin", origin)
+    return updated
