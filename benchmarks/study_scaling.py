@@ -55,9 +55,9 @@ def grid(points: int) -> list[str]:
 def warm() -> float:
     """In a worker: import the engine (what the first task would otherwise pay)."""
     clock = time.perf_counter()
-    import core.control.robust
-    import core.jobs.actions
-    import core.study.study  # noqa: F401
+    import core.control
+    import core.stability
+    import core.study  # noqa: F401
 
     return time.perf_counter() - clock
 

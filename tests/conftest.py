@@ -14,8 +14,7 @@ import json  # noqa: E402
 
 import pytest  # noqa: E402
 
-from core.session.files import bundled_path  # noqa: E402
-from core.session.params import validate  # noqa: E402
+from core.session import bundled_path, validate  # noqa: E402
 
 
 @pytest.fixture(scope="session")

@@ -33,10 +33,14 @@ from dataclasses import dataclass, field
 import numpy as np
 import scipy.sparse as sp
 
+from core.aero.circulation_models import approximation
+from core.aero.derivatives_csv import load_table
 from core.aero.flap_loads import deck_flap_coefficients
-from core.aero.theodorsen import RationalC, approximation
+from core.aero.flutter_derivatives import thin_plate
+from core.aero.rational_c import RationalC
+from core.aero.roger import RogerFit, roger_fit
 from core.errors import InputError, NumericalError
-from core.session import Session
+from core.session import Session, resolve_relative
 from core.structure import (
     DOFS_PER_NODE,
     RV,
@@ -278,7 +282,7 @@ class FlutterDerivativeLoads:
     """Roger's approximation of the flutter-derivative loads (paper eq. 23-28)."""
 
     width: float
-    fit: object  # core.aero.flutter_derivatives.RogerFit
+    fit: RogerFit
     warnings: tuple[str, ...] = ()  # sign and normalisation checks of a measured table
     source: str = "thin plate"
 
@@ -318,11 +322,7 @@ def aero_model(session: Session, theory: str | None = None, half_chord: float | 
             b, session.aero.rho, approximation(session.aero.circulation, session.aero.fit_order)
         )
     if theory == "flutter-derivatives":
-        from core.aero.flutter_derivatives import load_table, roger_fit, thin_plate
-
         if session.aero.derivatives_table:
-            from core.session import resolve_relative
-
             derivatives = load_table(resolve_relative(session, session.aero.derivatives_table))
         else:
             derivatives = thin_plate(np.geomspace(0.02, 8.0, 120))

@@ -9,7 +9,7 @@ non-circulatory matrices plus one circulatory loop (what a state-space model
 needs), and the exact frequency-domain load matrix.  The derivation, the check
 of the paper's eq. 29-44 and the validation are in ``docs/method-flaps.md``.
 
-Conventions (``design.md`` section 3; every function here follows them)
+Conventions (``docs/conventions.md``; every function here follows them)
 -----------------------------------------------------------------------
 - Chordwise coordinate ``x`` from the leading edge ``x = -b`` to the trailing
   edge ``x = +b``; the wind blows towards ``+x`` at speed ``U``.  Positions on
@@ -120,8 +120,8 @@ def t_functions(c: float, a: float = 0.0) -> dict[str, float]:
     Returns
     -------
     dict[str, float]
-        ``"T1"`` ... ``"T14"`` (dimensionless), NACA Report 496 as listed in
-        ``reference/formulas.md``.
+        ``"T1"`` ... ``"T14"`` (dimensionless), as defined in Theodorsen's
+        NACA Report 496 (1935); ``docs/method-flaps.md`` section 3 uses them.
 
     Raises
     ------
@@ -348,7 +348,7 @@ def _deck_columns(b: float, rho: float, U: float, a: float) -> tuple[NDArray, ..
 def _trailing_column(b: float, rho: float, U: float, a: float, c: float) -> tuple[NDArray, ...]:
     """NACA 496 column of a trailing flap hinged at ``c`` (shapes (2,), y's scalars).
 
-    Read off ``P`` and ``M_alpha`` of ``reference/formulas.md``: everything
+    Read off NACA 496's ``P`` and ``M_alpha`` (docs/method-flaps.md section 3): everything
     outside the ``C(k) Q`` terms is non-circulatory (Theodorsen puts the
     ``(T4 + T10) U^2 beta`` stiffness there), ``Q`` gives ``y``.
     """

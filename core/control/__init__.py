@@ -1,38 +1,97 @@
-"""Robust control: Glover-McFarlane synthesis and the robustness index
-(`coprime`), balanced truncation (`reduction`), and designs over wind speed,
-controller views and the flap-layout study (`robust`).
+"""Robust control of the flapped deck.
+
+* `systems` -- the state-space input of every function here
+  (`SystemLike`: a python-control system or raw ``(A, B, C, D)``).
+* `coprime` -- Glover-McFarlane synthesis: the normalised coprime factor
+  Riccati equations, `gamma_min`, the coprime factors and `ncfsyn`.
+* `robustness` -- the closed loop and the robustness index (`closed_loop`,
+  `hinf_norm`, `robustness_index`, `robustness_blocks`, `generalised_plant`).
+* `reduction` -- balanced truncation of possibly unstable systems.
+* `request` -- a design request resolved against the session
+  (`design_request`, `resolve_speeds`).
+* `design` -- the controller designed at one wind speed
+  (`design_controller`, `DesignedController`).
+* `open_loop` -- the open-loop critical speeds of a design's model.
+* `compensators` -- a user's low-order compensator and its index along the
+  speed (`compensator_sweep`).
+* `sweep` -- designs along the wind speed (`robust_sweep`, `RobustResult`).
+* `responses` -- controller frequency responses and magnitude maps.
+* `layout` -- the flap-layout study (`layout_study`, `limit_speed`).
+
+Every controller follows the positive feedback convention ``u = K y``
+(``docs/conventions.md``, "Feedback convention").
 """
 
-from core.control.coprime import (
+from core.control.compensators import (
+    Compensator,
+    CompensatorResult,
+    compensator_sweep,
+    resolve_compensator,
+)
+from core.control.coprime import gamma_min, ncf_riccati, ncfsyn, normalized_left_coprime
+from core.control.design import FEEDBACK, DesignedController, design_at, design_controller
+from core.control.layout import LayoutResult, LayoutRow, layout_study, limit_speed
+from core.control.open_loop import OpenLoopCritical, open_loop_critical
+from core.control.reduction import ReductionReport, balanced_truncation, hankel_singular_values
+from core.control.request import DESIGNS, DesignRequest, design_request, resolve_speeds
+from core.control.responses import (
+    FrequencyResponse,
+    MagnitudeMap,
+    controller_frequency_response,
+    default_pairs,
+    magnitude_map,
+)
+from core.control.robustness import (
+    RobustnessBlocks,
     closed_loop,
-    gamma_min,
     generalised_plant,
-    ncfsyn,
+    hinf_norm,
+    robustness_blocks,
     robustness_index,
 )
-from core.control.robust import (
-    DesignedController,
-    controller_frequency_response,
-    design_controller,
-    design_request,
-    layout_study,
-    limit_speed,
-    magnitude_map,
-    robust_sweep,
-)
+from core.control.sweep import RobustResult, robust_sweep
+from core.control.systems import SystemLike, as_abcd, as_statespace
 
 __all__ = [
+    "DESIGNS",
+    "FEEDBACK",
+    "Compensator",
+    "CompensatorResult",
+    "DesignRequest",
     "DesignedController",
+    "FrequencyResponse",
+    "LayoutResult",
+    "LayoutRow",
+    "MagnitudeMap",
+    "OpenLoopCritical",
+    "ReductionReport",
+    "RobustResult",
+    "RobustnessBlocks",
+    "SystemLike",
+    "as_abcd",
+    "as_statespace",
+    "balanced_truncation",
     "closed_loop",
+    "compensator_sweep",
     "controller_frequency_response",
+    "default_pairs",
+    "design_at",
     "design_controller",
     "design_request",
     "gamma_min",
     "generalised_plant",
+    "hankel_singular_values",
+    "hinf_norm",
     "layout_study",
     "limit_speed",
     "magnitude_map",
+    "ncf_riccati",
     "ncfsyn",
+    "normalized_left_coprime",
+    "open_loop_critical",
+    "resolve_compensator",
+    "resolve_speeds",
     "robust_sweep",
+    "robustness_blocks",
     "robustness_index",
 ]

@@ -1,46 +1,40 @@
-"""Normalised coprime factor robust stabilisation (Glover-McFarlane).
+"""Normalised coprime factor robust stabilisation (Glover-McFarlane): the two
+Riccati equations, ``gamma_min``, the normalised coprime factors and the
+controller synthesis `ncfsyn`.
 
 Everything here uses the paper's **positive feedback** convention, ``u = K y``
-(design.md section 3; MATLAB's ``ncfsyn`` and SLICOT ``SB10ID`` use it too).
-A controller exported from this module must be connected with positive
-feedback; a negative-feedback tool needs ``-K``.
+(``docs/conventions.md``, "Feedback convention"; MATLAB's ``ncfsyn`` and
+SLICOT ``SB10ID`` use it too).  A controller made here must be connected with
+positive feedback; a negative-feedback tool needs ``-K``.
 
-The robustness index of a plant ``P`` with a controller ``K`` is (paper eq. 54)::
+The smallest robustness index (`core.control.robustness.robustness_index`,
+paper eq. 54) any controller can reach is ``gamma_min = sqrt(1 + lambda_max(X
+Z))``, with ``X`` and ``Z`` the stabilising solutions of the two normalised
+coprime factor Riccati equations (McFarlane & Glover 1992; the equations are
+written out in `ncf_riccati` and ``docs/method-control.md`` section 3).
 
-    gamma = || [K; I] (I - P K)^-1 [P  I] ||_inf  >= 1,
+The method, the central controller and the treatment of the optimal
+(descriptor) case are written down in ``docs/method-control.md`` sections
+3-5.
 
-``math.inf`` when the loop is unstable; the normalised coprime stability
-margin is ``epsilon = 1 / gamma``.  The smallest value any controller can
-reach is ``gamma_min = sqrt(1 + lambda_max(X Z))``, with ``X`` and ``Z`` the
-stabilising solutions of the two normalised coprime factor Riccati equations
-(reference/formulas.md, "Glover-McFarlane").
-
-The method, the closed-loop formulas and the treatment of the optimal
-(descriptor) case are written down in ``docs/method-control.md``.
-
-Plants are ``control.StateSpace`` objects or raw ``(A, B, C, D)`` tuples:
-``A`` (n, n), ``B`` (n, m), ``C`` (p, n), ``D`` (p, m); ``m`` inputs (flap
-angles, rad), ``p`` outputs (deck pitch, rad), time in s.  Every algorithm is
-dense and O(n^3).
+Plants are ``control.StateSpace`` objects or raw ``(A, B, C, D)`` tuples
+(`core.control.systems`): ``m`` inputs (flap angles, rad), ``p`` outputs (deck
+pitch, rad), time in s.  Every algorithm is dense and O(n^3).
 """
 
 from __future__ import annotations
 
 import math
 import warnings
-from collections.abc import Sequence
-from dataclasses import dataclass
 
 import control as ct
 import numpy as np
 import scipy.linalg as sla
 from numpy.typing import ArrayLike
-from slycot import ab13dd, sb02md
+from slycot import sb02md
 
+from core.control.systems import SystemLike, as_abcd, continuous_ss
 from core.errors import InputError, NumericalError
-
-#: A plant or controller: a python-control system or raw ``(A, B, C, D)``.
-SystemLike = ct.StateSpace | Sequence[ArrayLike]
 
 _EPS = np.finfo(float).eps
 
@@ -50,72 +44,6 @@ _RICCATI_RTOL = 1e-6  # backward error; lightly controllable high modes of FE pl
 #: Relative size (to the largest) below which a singular value of the
 #: descriptor matrix ``E_K = L^T`` counts as zero.
 DEFAULT_RANK_TOL = 1e-9
-
-#: Condition number of ``I - D_P D_K`` above which the loop is ill-posed.
-_ILL_POSED_COND = 1e12
-
-
-# --------------------------------------------------------------------------
-# Plant input
-# --------------------------------------------------------------------------
-
-
-def as_abcd(system: SystemLike) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """Return the four state-space matrices of a system as 2-D float arrays.
-
-    Parameters
-    ----------
-    system : control.StateSpace, control.LTI or sequence of 4 array_like
-        A continuous-time system, or raw ``(A, B, C, D)`` with shapes
-        (n, n), (n, m), (p, n), (p, m).
-
-    Returns
-    -------
-    A, B, C, D : ndarray
-        Float copies with consistent shapes (n may be 0).
-
-    Raises
-    ------
-    InputError
-        Discrete-time systems, wrong number of matrices, inconsistent shapes,
-        non-finite entries.
-    """
-    if isinstance(system, ct.LTI):
-        if ct.isdtime(system, strict=True):
-            raise InputError("plant: must be continuous-time, got a discrete-time system")
-        ss = system if isinstance(system, ct.StateSpace) else ct.ss(system)
-        mats = (ss.A, ss.B, ss.C, ss.D)
-    else:
-        if len(system) != 4:
-            raise InputError(f"plant: expected (A, B, C, D), got {len(system)} matrices")
-        mats = tuple(system)
-    A, B, C, D = (np.atleast_2d(np.asarray(M, dtype=float)) for M in mats)
-    # np.atleast_2d turns an empty A into shape (1, 0); normalise the n = 0 case.
-    p, m = D.shape
-    n = A.shape[0] if A.size else 0
-    A = A.reshape(n, n)
-    B = B.reshape(n, m)
-    C = C.reshape(p, n)
-    if A.shape != (n, n) or B.shape != (n, m) or C.shape != (p, n):
-        raise InputError(
-            f"plant: inconsistent shapes A{A.shape}, B{B.shape}, C{C.shape}, D{D.shape}"
-        )
-    if not all(np.all(np.isfinite(M)) for M in (A, B, C, D)):
-        raise InputError("plant: matrices contain NaN or inf")
-    return A, B, C, D
-
-
-def as_statespace(system: SystemLike) -> ct.StateSpace:
-    """Return ``system`` as a continuous-time ``control.StateSpace``.
-
-    Accepts the same inputs as :func:`as_abcd`.
-    """
-    return _ss(*as_abcd(system))
-
-
-def _ss(A: np.ndarray, B: np.ndarray, C: np.ndarray, D: np.ndarray) -> ct.StateSpace:
-    """A continuous-time StateSpace (``dt = 0`` also for static gains)."""
-    return ct.ss(A, B, C, D, dt=0)
 
 
 # --------------------------------------------------------------------------
@@ -331,8 +259,8 @@ def normalized_left_coprime(plant: SystemLike) -> tuple[ct.StateSpace, ct.StateS
     d, V = np.linalg.eigh(R)
     R_half_inv = (V / np.sqrt(d)) @ V.T
     AH = A + H @ C
-    N = _ss(AH, B + H @ D, R_half_inv @ C, R_half_inv @ D)
-    M = _ss(AH, H, R_half_inv @ C, R_half_inv)
+    N = continuous_ss(AH, B + H @ D, R_half_inv @ C, R_half_inv @ D)
+    M = continuous_ss(AH, H, R_half_inv @ C, R_half_inv)
     return N, M
 
 
@@ -368,7 +296,7 @@ def ncfsyn(
         be connected as ``u = K y`` (positive feedback).
     gamma : float
         The level the controller is designed for, ``factor * gamma_min``: a
-        guaranteed bound.  The achieved :func:`robustness_index` is
+        guaranteed bound.  The achieved `core.control.robustness.robustness_index` is
         ``<= gamma`` and, like that of any central H-infinity controller,
         usually a little lower (0.5-3 % at ``factor = 1.1`` in the tests);
         at ``factor == 1`` it equals ``gamma_min``.
@@ -391,7 +319,7 @@ def ncfsyn(
     gamma = factor * g_min
     E, Ad, Bd, Ck, Dk = _descriptor_central(A, B, C, D, X, Z, gamma)
     Ar, Br, Cr, Dr = _deflate_descriptor(E, Ad, Bd, Ck, Dk, rank_tol, force=factor == 1.0)
-    return _ss(Ar, Br, Cr, Dr), gamma, g_min
+    return continuous_ss(Ar, Br, Cr, Dr), gamma, g_min
 
 
 def _descriptor_central(
@@ -405,8 +333,9 @@ def _descriptor_central(
 ) -> tuple[np.ndarray, ...]:
     """Central controller in descriptor form ``E x' = Ad x + Bd y, u = Ck x + Dk y``.
 
-    Multiplying the state equation of formulas.md's central controller by
-    ``L^T`` removes the inverse that does not exist at ``gamma_min``::
+    Multiplying the state equation of the central controller
+    (``docs/method-control.md`` section 4) by ``L^T`` removes the inverse
+    that does not exist at ``gamma_min``::
 
         E  = L^T = (1 - gamma^2) I + Z X
         Ad = L^T (A + B F) + gamma^2 Z C^T (C + D F)
@@ -472,223 +401,10 @@ def _deflate_descriptor(
     return Ared / s1, Bred / s1, Cred, Dred
 
 
-# --------------------------------------------------------------------------
-# Closed loop and robustness index
-# --------------------------------------------------------------------------
-
-
-def closed_loop(plant: SystemLike, controller: SystemLike) -> ct.StateSpace:
-    """State space of ``[K; I] (I - P K)^-1 [P  I]`` (positive feedback).
-
-    Inputs ``w = [w1; w2]``: a disturbance added to the plant input (m) and
-    one added to the plant output (p).  Outputs ``[u; y]``: the controller's
-    command (m) and the measured plant output (p).  With ``Phi = (I - D Dk)^-1``::
-
-        y  = Phi [C, D Ck] xi + Phi [D, I] w           =: Cy xi + Dy w
-        u  = [0, Ck] xi + Dk y                         =: Cu xi + Du w
-        xi' = diag(A, Ak) xi + [B; 0] (u + w1) + [0; Bk] y
-
-    The blocks of the transfer function are ``[[K S P, K S], [S P, S]]``
-    with ``S = (I - P K)^-1``.
-
-    Parameters
-    ----------
-    plant : control.StateSpace or (A, B, C, D)
-        n states, m inputs, p outputs.
-    controller : control.StateSpace or (Ak, Bk, Ck, Dk)
-        nk states, p inputs, m outputs.
-
-    Returns
-    -------
-    control.StateSpace
-        n + nk states (plant first), m + p inputs, m + p outputs.
-
-    Raises
-    ------
-    NumericalError
-        ``I - D Dk`` singular (an ill-posed loop).
-    InputError
-        Controller dimensions that do not fit the plant.
-    """
-    return _ss(*_closed_loop_abcd(plant, controller))
-
-
-def _closed_loop_abcd(plant: SystemLike, controller: SystemLike) -> tuple[np.ndarray, ...]:
-    A, B, C, D = as_abcd(plant)
-    Ak, Bk, Ck, Dk = as_abcd(controller)
-    n, m = B.shape
-    p = C.shape[0]
-    nk = Ak.shape[0]
-    if Dk.shape != (m, p):
-        raise InputError(
-            f"controller: must have {p} inputs and {m} outputs for this plant, "
-            f"got {Dk.shape[1]} inputs and {Dk.shape[0]} outputs"
-        )
-    loop = np.eye(p) - D @ Dk
-    if np.linalg.cond(loop) > _ILL_POSED_COND:
-        raise NumericalError("closed loop is ill-posed: I - D_P D_K is singular")
-    Cy = np.linalg.solve(loop, np.hstack([C, D @ Ck]))
-    Dy = np.linalg.solve(loop, np.hstack([D, np.eye(p)]))
-    Cu = np.hstack([np.zeros((m, n)), Ck]) + Dk @ Cy
-    Du = Dk @ Dy
-    Bu = np.vstack([B, np.zeros((nk, m))])  # where u (and w1) enter
-    By = np.vstack([np.zeros((n, p)), Bk])  # where y enters the controller
-    Acl = sla.block_diag(A, Ak) + Bu @ Cu + By @ Cy
-    Bcl = np.hstack([Bu, np.zeros((n + nk, p))]) + Bu @ Du + By @ Dy
-    Ccl = np.vstack([Cu, Cy])
-    Dcl = np.vstack([Du, Dy])
-    return Acl, Bcl, Ccl, Dcl
-
-
-def _is_stable(A: np.ndarray) -> bool:
-    """All eigenvalues strictly in the open left half-plane."""
-    if A.size == 0:
-        return True
-    lam = np.linalg.eigvals(A)
-    # A pole within round-off of the axis is not stable: its norm is unbounded.
-    return bool(np.max(lam.real) < -100 * _EPS * max(1.0, np.max(np.abs(lam))))
-
-
-def hinf_norm(system: SystemLike, *, tol: float = 1e-10) -> float:
-    """H-infinity norm of a stable system by SLICOT AB13DD.
-
-    AB13DD is the Bruinsma-Steinbuch level-set iteration (eigenvalues of a
-    Hamiltonian pencil, quadratic convergence), so no frequency grid is
-    involved.  Stability is not checked here: for an unstable system this is
-    the L-infinity norm.
-
-    Parameters
-    ----------
-    system : control.StateSpace or (A, B, C, D)
-    tol : float
-        Relative accuracy of the norm.
-
-    Returns
-    -------
-    float
-        ``sup_w sigma_max(G(jw))``; ``inf`` for a pole on the imaginary axis.
-    """
-    A, B, C, D = as_abcd(system)
-    n, m = B.shape
-    p = C.shape[0]
-    if m == 0 or p == 0:
-        return 0.0
-    if n == 0:
-        return float(np.linalg.norm(D, 2))
-    try:
-        gpeak, _ = ab13dd("C", "I", "S", "D", n, m, p, A, np.eye(n), B, C, D, tol)
-    except Exception as exc:  # slycot raises its own error classes
-        raise NumericalError(f"H-infinity norm computation (AB13DD) failed: {exc}") from exc
-    return float(gpeak)
-
-
-def robustness_index(plant: SystemLike, controller: SystemLike) -> float:
-    """Coprime robustness index ``gamma`` of a plant with a controller (eq. 54).
-
-    ``|| [K; I] (I - P K)^-1 [P  I] ||_inf`` with positive feedback ``u = K y``.
-
-    Parameters
-    ----------
-    plant : control.StateSpace or (A, B, C, D)
-    controller : control.StateSpace or (Ak, Bk, Ck, Dk)
-        p inputs, m outputs.
-
-    Returns
-    -------
-    float
-        ``gamma >= 1``; ``math.inf`` when the closed loop is unstable (by its
-        eigenvalues) or ill-posed (``I - D_P D_K`` singular).
-    """
-    try:
-        Acl, Bcl, Ccl, Dcl = _closed_loop_abcd(plant, controller)
-    except NumericalError:
-        return math.inf
-    if not _is_stable(Acl):
-        return math.inf
-    return hinf_norm((Acl, Bcl, Ccl, Dcl))
-
-
-@dataclass(frozen=True)
-class RobustnessBlocks:
-    """Infinity norms of the four blocks of ``[K; I] S [P  I]``, ``S = (I - P K)^-1``.
-
-    All are ``inf`` when the loop is unstable or ill-posed.
-
-    Attributes
-    ----------
-    ks : float
-        ``||K S||``: robustness to additive perturbation of the plant.
-    s : float
-        ``||S||``: additive perturbation of the loop transfer ``P K``.
-    ksp : float
-        ``||K S P||``: multiplicative perturbation of the controller.
-    sp : float
-        ``||S P||``: additive perturbation of the controller.
-    """
-
-    ks: float
-    s: float
-    ksp: float
-    sp: float
-
-    def to_dict(self) -> dict[str, float]:
-        """The four norms keyed ``KS``, ``S``, ``KSP``, ``SP``."""
-        return {"KS": self.ks, "S": self.s, "KSP": self.ksp, "SP": self.sp}
-
-
-def robustness_blocks(plant: SystemLike, controller: SystemLike) -> RobustnessBlocks:
-    """Infinity norms of ``KS``, ``S``, ``KSP`` and ``SP`` (paper, after eq. 54).
-
-    The blocks are sub-systems of :func:`closed_loop`: outputs ``u`` (first m)
-    or ``y`` (last p), inputs ``w1`` (first m) or ``w2`` (last p).
-    """
-    try:
-        Acl, Bcl, Ccl, Dcl = _closed_loop_abcd(plant, controller)
-    except NumericalError:
-        return RobustnessBlocks(math.inf, math.inf, math.inf, math.inf)
-    if not _is_stable(Acl):
-        return RobustnessBlocks(math.inf, math.inf, math.inf, math.inf)
-    m = as_abcd(plant)[1].shape[1]
-    u_rows, y_rows = slice(0, m), slice(m, None)
-    w1_cols, w2_cols = slice(0, m), slice(m, None)
-
-    def block(rows: slice, cols: slice) -> float:
-        return hinf_norm((Acl, Bcl[:, cols], Ccl[rows], Dcl[rows, cols]))
-
-    return RobustnessBlocks(
-        ks=block(u_rows, w2_cols),
-        s=block(y_rows, w2_cols),
-        ksp=block(u_rows, w1_cols),
-        sp=block(y_rows, w1_cols),
-    )
-
-
-def generalised_plant(A: np.ndarray, B: np.ndarray, C: np.ndarray, D: np.ndarray):
-    """Generalised plant whose lower LFT with u = K y is [K; I](I - P K)^-1 [P I].
-
-    Inputs [w1 (m), w2 (p), u (m)], outputs [z1 = u (m), z2 = y (p), y (p)],
-    with y = P (u + w1) + w2::
-
-        x'  = A x + B w1          + B u
-        z1  =                        u
-        z2  = C x + D w1 + w2     + D u
-        y   = C x + D w1 + w2     + D u      (D22 = D)
-
-    python-control's ``hinfsyn`` (SLICOT SB10AD) closes it with the lower LFT
-    ``u = K y``: positive feedback, the same convention as ncfsyn, so its
-    controller is used without a sign change.
-    """
-    n, m = B.shape
-    p = C.shape[0]
-    Bg = np.hstack([B, np.zeros((n, p)), B])
-    Cg = np.vstack([np.zeros((m, n)), C, C])
-    Dg = np.block(
-        [
-            [np.zeros((m, m)), np.zeros((m, p)), np.eye(m)],
-            [D, np.eye(p), D],
-            [D, np.eye(p), D],
-        ]
-    )
-    import control as ct
-
-    return ct.ss(A, Bg, Cg, Dg)
+__all__ = [
+    "DEFAULT_RANK_TOL",
+    "gamma_min",
+    "ncf_riccati",
+    "ncfsyn",
+    "normalized_left_coprime",
+]

@@ -30,7 +30,8 @@ import scipy.linalg as sla
 from scipy.linalg import lapack
 from slycot import sb03od
 
-from core.control.coprime import SystemLike, as_abcd, as_statespace, hinf_norm
+from core.control.robustness import hinf_norm
+from core.control.systems import SystemLike, as_abcd, as_statespace
 from core.errors import InputError, NumericalError
 
 _EPS = np.finfo(float).eps

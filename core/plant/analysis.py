@@ -7,9 +7,9 @@ from typing import Any
 
 import numpy as np
 
-from core.errors import InputError
-from core.plant.plant import build_plant
-from core.session import Session
+from core.plant.build import build_plant
+from core.plant.statespace import channel_index
+from core.session import Session, check_key
 
 
 @dataclass(frozen=True)
@@ -38,37 +38,34 @@ def run_plant(
     Parameters
     ----------
     speed
-        Wind speed (m/s); default ``control.plant_speed``.
+        Wind speed (m/s); default ``control.plant_speed`` (a given speed is
+        checked as that key).
     model
         ``"fe"`` (bridge with ``flaps.count`` or ``flaps.coverage`` flapped
         elements) or ``"section"``.
     input, output
-        The channel for the frequency response, by name or index.
+        The channel for the frequency response, by name or index ``0..n - 1``
+        (`core.plant.statespace.channel_index`; errors name ``input`` or
+        ``output``).
     export
         Write A, B, C, D and the names to this ``.npz`` or ``.mat`` file.
     """
-    speed = session.control.plant_speed if speed is None else speed
+    speed = (
+        session.control.plant_speed if speed is None else check_key("control.plant_speed", speed)
+    )
     plant = build_plant(session, speed, model=model)
     poles = plant.poles()
     top = max(float(np.abs(poles.imag).max(initial=0.0)), 1.0)
     omega = np.geomspace(1e-2, 4 * top, 400)
-    for name, value, names in (
-        ("input", input, plant.input_names),
-        ("output", output, plant.output_names),
-    ):
-        if isinstance(value, str) and value not in names:
-            raise InputError(f"--{name}: unknown channel {value!r} (one of {', '.join(names)})")
-        if isinstance(value, int) and not 0 <= value < len(names):
-            raise InputError(f"--{name}: index must be 0..{len(names) - 1}, got {value}")
-    h = plant.frequency_response(omega, input, output)
-    i_name = input if isinstance(input, str) else plant.input_names[input]
-    o_name = output if isinstance(output, str) else plant.output_names[output]
+    j = channel_index(input, plant.input_names, "input")
+    i = channel_index(output, plant.output_names, "output")
+    h = plant.frequency_response(omega, j, i)
     written = str(plant.export(export)) if export else None
     return PlantResult(
         plant=plant.to_dict(),
         response={
-            "input": i_name,
-            "output": o_name,
+            "input": plant.input_names[j],
+            "output": plant.output_names[i],
             "frequency_hz": [float(w / (2 * np.pi)) for w in omega],
             "magnitude": [float(abs(v)) for v in h],
             "phase_deg": [float(np.degrees(np.angle(v))) for v in h],

@@ -1,9 +1,25 @@
-"""Sessions: the declared parameters (`params`), reading, overriding and saving
-session files (`files`).
+"""Sessions: the declared parameters, their schema, and reading, overriding and
+saving session files.
+
+- `spec`: `Spec` (what one parameter may hold), the `param` and `block`
+  fields and the `Params` base that validates every block on construction;
+- `bridge`: the `Bridge` blocks (`Girder`, `Cables`, `Supports`) and the
+  optional explicit `Section`; `GRAVITY`;
+- `aerodynamics`: the `Aero` and `Flaps` (with `Actuator`) blocks;
+- `settings`: `SpeedRange`, `ControlSpeeds`, `Analysis`, `Control`, `Simulation`;
+- `session`: the whole `Session` and `validate`;
+- `schema`: `json_schema` and `resolve_block_type` (a dotted key's declaration);
+- `reference`: the key table of `docs/sessions.md`
+  (``python -m core.session.reference`` prints it);
+- `files`: reading, overriding, fingerprinting and saving session files;
+- `checks`: one validation path for values that override a session key.
 
 The lowest stage: every other stage takes a validated `Session`.
 """
 
+from core.session.aerodynamics import Actuator, Aero, Flaps
+from core.session.bridge import GRAVITY, Bridge, Cables, Girder, Section, Supports
+from core.session.checks import check_field, check_key, key_spec, speed_range, with_values
 from core.session.files import (
     apply_overrides,
     bundled_folder,
@@ -20,38 +36,48 @@ from core.session.files import (
     write_atomic,
     write_atomic_with,
 )
-from core.session.params import (
-    GRAVITY,
-    Bridge,
+from core.session.schema import json_schema, resolve_block_type
+from core.session.session import FORMAT_NAME, FORMAT_VERSION, Session, validate
+from core.session.settings import (
+    Analysis,
+    Control,
     ControlSpeeds,
-    Flaps,
-    Params,
-    Session,
-    Spec,
+    Simulation,
     SpeedRange,
-    field_specs,
-    json_schema,
     parse_speed_range,
-    resolve_block_type,
-    validate,
 )
+from core.session.spec import Params, Spec, field_specs
 
 __all__ = [
+    "FORMAT_NAME",
+    "FORMAT_VERSION",
     "GRAVITY",
+    "Actuator",
+    "Aero",
+    "Analysis",
     "Bridge",
+    "Cables",
+    "Control",
     "ControlSpeeds",
     "Flaps",
+    "Girder",
     "Params",
+    "Section",
     "Session",
+    "Simulation",
     "Spec",
     "SpeedRange",
+    "Supports",
     "apply_overrides",
     "bundled_folder",
     "bundled_path",
+    "check_field",
+    "check_key",
     "field_specs",
     "fingerprint",
     "get_path",
     "json_schema",
+    "key_spec",
     "load_session",
     "parse_speed_range",
     "read_session_data",
@@ -61,7 +87,9 @@ __all__ = [
     "save_session",
     "set_origin",
     "set_path",
+    "speed_range",
     "validate",
+    "with_values",
     "write_atomic",
     "write_atomic_with",
 ]

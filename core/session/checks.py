@@ -15,11 +15,15 @@ from typing import Any
 
 from core.errors import InputError, Problem
 from core.session.files import set_path
-from core.session.params import Params, Session, Spec, resolve_block_type, validate
+from core.session.schema import resolve_block_type
+from core.session.session import Session, validate
+from core.session.spec import Params, Spec
 
 
 def check_field(name: str, spec: Spec, value: Any) -> Any:
     """``value`` converted by `spec`, or `InputError` naming ``name``."""
+    if getattr(value, "shape", None) == () and hasattr(value, "item"):
+        value = value.item()  # a numpy scalar counts as the number it holds
     converted, error = spec.check(value)
     if error:
         raise InputError(Problem(name, error))

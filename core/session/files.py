@@ -20,7 +20,9 @@ from pathlib import Path
 from typing import Any
 
 from core.errors import InputError, Problem
-from core.session.params import Params, Session, Spec, resolve_block_type, validate
+from core.session.schema import resolve_block_type
+from core.session.session import Session, validate
+from core.session.spec import Params, Spec
 
 BUNDLED_PACKAGE = "core.bundled_sessions"
 

@@ -1,6 +1,6 @@
 """Open- and closed-loop time responses of the bridge from an initial twist (paper Figs 19-20).
 
-At a wind speed ``U`` the bridge plant (`core.plant.plant.build_plant`, model
+At a wind speed ``U`` the bridge plant (`core.plant.build_plant`, model
 ``"fe"``) is released from a sinusoidal twist of the main span,
 ``theta(x) = theta0 sin(pi (x - x_a) / L_main)`` (``theta0 =
 simulation.twist_deg`` at mid-span, zero at the towers and on the side
@@ -8,7 +8,7 @@ spans), at rest, with the aerodynamic lag states at zero:
 
 * open loop: the flaps stay at zero;
 * closed loop: the robust controller designed at that speed
-  (`core.control.robust.design_controller`, the reduced one when an order is given)
+  (`core.control.design_controller`, the reduced one when an order is given)
   is switched on at ``t = 0`` with positive feedback ``u = K y`` and its own
   states at zero.
 
@@ -37,8 +37,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, field
-from typing import Any
+from dataclasses import dataclass
 
 import numpy as np
 import scipy.linalg as sla
@@ -47,8 +46,9 @@ from numpy.typing import NDArray
 from core.control import DesignedController, closed_loop, design_controller, design_request
 from core.errors import InputError, NumericalError, Problem
 from core.plant import Plant, plant_equations
-from core.session import Session
-from core.structure import DOFS_PER_NODE, RV, T, V, hermite_shapes, linear_shapes
+from core.session import Session, check_key
+from core.simulation.deck import ModalDeck, initial_modal_twist
+from core.simulation.results import LoopHistory, SimulationResult
 
 #: Flap angle (deg) beyond which thin-aerofoil theory is no longer trusted.
 FLAP_LIMIT_DEG = 15.0
@@ -58,129 +58,6 @@ _BLOCK = 64
 
 #: Upper bound on output steps (duration / time_step).
 MAX_STEPS = 200_000
-
-
-# --------------------------------------------------------------------------
-# Results
-# --------------------------------------------------------------------------
-
-
-@dataclass(frozen=True, eq=False)
-class LoopHistory:
-    """Deck response of one loop at mid-span and one-third span.
-
-    Attributes
-    ----------
-    time : ndarray, shape (N,)
-        s, from 0 in steps of ``time_step``.
-    heave_mid, heave_third : ndarray, shape (N,)
-        Vertical displacement (m, positive down).
-    pitch_mid, pitch_third : ndarray, shape (N,)
-        Pitch (rad, nose-up).
-    flaps : dict of str to ndarray
-        Closed loop only: chosen flap angles (deg), keyed by input name.
-    flap_max_deg : ndarray or None
-        Closed loop only: ``max_i |beta_i|`` over all flaps (deg) per step.
-    """
-
-    time: NDArray[np.float64]
-    heave_mid: NDArray[np.float64]
-    pitch_mid: NDArray[np.float64]
-    heave_third: NDArray[np.float64]
-    pitch_third: NDArray[np.float64]
-    flaps: dict[str, NDArray[np.float64]] = field(default_factory=dict)
-    flap_max_deg: NDArray[np.float64] | None = None
-
-    def to_dict(self) -> dict[str, Any]:
-        out: dict[str, Any] = {
-            "time": _list(self.time),
-            "pitch_mid": _list(self.pitch_mid),
-            "heave_mid": _list(self.heave_mid),
-            "pitch_third": _list(self.pitch_third),
-            "heave_third": _list(self.heave_third),
-            "pitch_mid_deg": _list(np.degrees(self.pitch_mid)),
-            "pitch_third_deg": _list(np.degrees(self.pitch_third)),
-        }
-        if self.flap_max_deg is not None:
-            out["flap_max_deg"] = _list(self.flap_max_deg)
-            out["flaps"] = {name: _list(v) for name, v in self.flaps.items()}
-        return out
-
-
-def _list(values: NDArray[np.float64]) -> list[float]:
-    return [float(v) for v in values]
-
-
-@dataclass(frozen=True, eq=False)
-class SimulationResult:
-    """Open- and closed-loop histories at one wind speed.
-
-    Attributes
-    ----------
-    speed : float
-        Wind speed (m/s).
-    design : str
-        ``"fe"`` or ``"diagonal"``.
-    controller_order : int
-        States of the controller simulated (the reduced one with ``order``).
-    gamma : float or None
-        Its achieved robustness index on the plant (``None``: not stabilising).
-    open_loop, closed_loop : LoopHistory
-    warnings : list of str
-        Flap angles beyond `FLAP_LIMIT_DEG`, an unstable closed loop.
-    points : dict
-        ``{"mid": x, "third": x}``: where the deck is read (m from the left end).
-    flap_positions : dict
-        ``x_mid`` (m) of the element of each reported flap.
-    rates : dict
-        Largest real part of the open- and closed-loop eigenvalues (1/s) and
-        the mid-span pitch envelope rate of each history (1/s; see docs).
-    initial : dict
-        The twist asked for and what the modal projection keeps of it.
-    """
-
-    speed: float
-    design: str
-    controller_order: int
-    gamma: float | None
-    open_loop: LoopHistory
-    closed_loop: LoopHistory
-    warnings: list[str]
-    points: dict[str, float]
-    flap_positions: dict[str, float]
-    rates: dict[str, float | None]
-    initial: dict[str, Any]
-    duration: float
-    time_step: float
-    notes: list[str] = field(default_factory=list)
-    timings: dict[str, float] = field(default_factory=dict)
-
-    @property
-    def flap_max(self) -> float:
-        """Largest flap angle of the whole closed-loop run (deg)."""
-        assert self.closed_loop.flap_max_deg is not None
-        return float(np.max(self.closed_loop.flap_max_deg))
-
-    def to_dict(self) -> dict[str, Any]:
-        return {
-            "speed": self.speed,
-            "design": self.design,
-            "controller_order": self.controller_order,
-            "gamma": self.gamma,
-            "feedback": "positive: u = K y",
-            "duration": self.duration,
-            "time_step": self.time_step,
-            "points": self.points,
-            "flap_positions": self.flap_positions,
-            "initial": self.initial,
-            "rates": self.rates,
-            "flap_max_deg_overall": self.flap_max,
-            "open_loop": self.open_loop.to_dict(),
-            "closed_loop": self.closed_loop.to_dict(),
-            "warnings": self.warnings,
-            "notes": self.notes,
-            "timings": self.timings,
-        }
 
 
 # --------------------------------------------------------------------------
@@ -194,25 +71,17 @@ def _settings(
     time_step: float | None,
     twist_deg: float | None,
 ) -> tuple[float, float, float]:
-    """Validated ``(duration s, time_step s, twist deg)``; defaults from ``simulation``."""
+    """Validated ``(duration s, time_step s, twist deg)``; defaults from ``simulation``.
+
+    A value given here is checked with its session key's own limits
+    (``simulation.duration``, ``simulation.time_step``, ``simulation.twist_deg``);
+    the step must also fit the duration and give at most `MAX_STEPS` steps.
+    """
     sim = session.simulation
-    values = {
-        "simulation.duration": sim.duration if duration is None else duration,
-        "simulation.time_step": sim.time_step if time_step is None else time_step,
-        "simulation.twist_deg": sim.twist_deg if twist_deg is None else twist_deg,
-    }
-    out = {}
-    for key, raw in values.items():
-        try:
-            out[key] = float(raw)
-        except (TypeError, ValueError):
-            raise InputError(Problem(key, f"must be a number, got {raw!r}")) from None
-        if not math.isfinite(out[key]):
-            raise InputError(Problem(key, "must be finite"))
-    d, dt, twist = out.values()
-    if d <= 0:
-        raise InputError(Problem("simulation.duration", f"must be > 0, got {d:g}"))
-    if dt <= 0 or dt > d:
+    d = sim.duration if duration is None else check_key("simulation.duration", duration)
+    dt = sim.time_step if time_step is None else check_key("simulation.time_step", time_step)
+    twist = sim.twist_deg if twist_deg is None else check_key("simulation.twist_deg", twist_deg)
+    if dt > d:
         raise InputError(
             Problem("simulation.time_step", f"must be > 0 and <= the duration, got {dt:g}")
         )
@@ -222,95 +91,7 @@ def _settings(
                 "simulation.time_step", f"gives more than {MAX_STEPS} steps; use a larger step"
             )
         )
-    if not -45 < twist < 45:
-        raise InputError(Problem("simulation.twist_deg", f"must be in (-45, 45), got {twist:g}"))
     return d, dt, twist
-
-
-# --------------------------------------------------------------------------
-# Deck geometry on the modal coordinates
-# --------------------------------------------------------------------------
-
-
-@dataclass(frozen=True, eq=False)
-class _Deck:
-    """Modal shapes of the bridge plant and where its DOFs are."""
-
-    shapes: NDArray[np.float64]  # (n_vt, n): modal values on the v/v'/theta DOFs
-    mass: Any  # sparse (n_vt, n_vt)
-    row: dict[int, int]  # global DOF -> row of `shapes`
-    x: NDArray[np.float64]  # node positions (m)
-    main: tuple[float, float]  # main-span ends (m)
-
-    @classmethod
-    def of(cls, basis) -> _Deck:
-        dofs = basis.extra["dofs"]
-        mesh = dofs.model.mesh
-        glob = dofs.model.free[dofs.index]
-        return cls(
-            shapes=np.asarray(basis.shapes),
-            mass=dofs.M,
-            row={int(g): i for i, g in enumerate(glob)},
-            x=np.asarray(mesh.x),
-            main=tuple(mesh.span_bounds[mesh.main]),
-        )
-
-    def values(self, node: int, dof: int) -> NDArray[np.float64]:
-        """Modal values of one nodal DOF (zero when it is constrained), shape (n,)."""
-        i = self.row.get(DOFS_PER_NODE * node + dof)
-        return np.zeros(self.shapes.shape[1]) if i is None else self.shapes[i]
-
-    def rows_at(self, x: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-        """Heave and pitch at ``x`` (m) as rows on the modal coordinates, shape (n,) each.
-
-        The element's own interpolation: Hermitian cubics for the heave, linear
-        for the twist.
-        """
-        e = int(np.clip(np.searchsorted(self.x, x, side="right") - 1, 0, len(self.x) - 2))
-        length = self.x[e + 1] - self.x[e]
-        xi = np.array([(x - self.x[e]) / length])
-        nh = hermite_shapes(xi, length)[0]
-        nt = linear_shapes(xi)[0]
-        heave = sum(
-            w * self.values(node, dof)
-            for w, (node, dof) in zip(nh, ((e, V), (e, RV), (e + 1, V), (e + 1, RV)), strict=True)
-        )
-        pitch = nt[0] * self.values(e, T) + nt[1] * self.values(e + 1, T)
-        return np.asarray(heave), np.asarray(pitch)
-
-    def twist(self, theta0: float) -> NDArray[np.float64]:
-        """The sinusoidal main-span twist on the v/v'/theta DOFs (rad)."""
-        a, b = self.main
-        field_ = np.zeros(self.shapes.shape[0])
-        for g, i in self.row.items():
-            node, dof = divmod(g, DOFS_PER_NODE)
-            x = self.x[node]
-            if dof == T and a <= x <= b:
-                field_[i] = theta0 * math.sin(math.pi * (x - a) / (b - a))
-        return field_
-
-
-def initial_modal_twist(deck: _Deck, theta0: float) -> tuple[NDArray[np.float64], dict[str, Any]]:
-    """Mass projection ``eta0 = Phi^T M theta`` of the twist and what it keeps.
-
-    Returns ``eta0`` (n,) and a JSON-ready description: the twist asked for
-    and the modal reconstruction at mid-span (deg), and the fraction of the
-    twist's kinetic-energy norm ``theta^T M theta`` the modes capture.
-    """
-    theta = deck.twist(theta0)
-    m_theta = deck.mass @ theta
-    eta0 = deck.shapes.T @ m_theta
-    total = float(theta @ m_theta)
-    mid = 0.5 * (deck.main[0] + deck.main[1])
-    _, pitch_row = deck.rows_at(mid)
-    return eta0, {
-        "twist_deg": math.degrees(theta0),
-        "shape": "theta0 sin(pi (x - x_a) / L_main) on the main span, zero elsewhere",
-        "projected_twist_mid_deg": math.degrees(float(pitch_row @ eta0)),
-        "captured_fraction": float(eta0 @ eta0 / total) if total > 0 else 1.0,
-        "velocities": 0.0,
-        "lag_states": 0.0,
-    }
 
 
 # --------------------------------------------------------------------------
@@ -457,7 +238,7 @@ def simulate(
         Wind speed (m/s), > 0.
     design
         ``"fe"`` or ``"diagonal"``: how the controller is designed at
-        ``speed`` (as `core.control.robust.design_controller`).
+        ``speed`` (as `core.control.design_controller`).
     flaps, coverage
         Flapped-element count or main-span fraction; default the session's.
     order
@@ -507,7 +288,7 @@ def simulate(
         flaps=flaps,
         coverage=coverage,
         gamma_factor=gamma_factor,
-        order=0 if request.order is None else request.order,
+        order=request.order,
     )
     design_s = time.perf_counter() - start
     return _simulate(session, designed, request.flaps, d, dt, math.radians(twist), design_s)
@@ -521,7 +302,7 @@ def simulate_designed(
     time_step: float | None = None,
     twist_deg: float | None = None,
 ) -> SimulationResult:
-    """`simulate` with a controller already designed (`core.control.robust.design_controller`).
+    """`simulate` with a controller already designed (`core.control.design_controller`).
 
     ``designed`` must be a bridge design (``"fe"`` or ``"diagonal"``) of this
     session; its reduced controller is simulated when it has one.  The flaps
@@ -554,7 +335,7 @@ def _simulate(
         mismatch = np.max(np.abs(eq.Cz @ G - plant.D), initial=0.0)
         if mismatch > 1e-9 * max(1.0, np.max(np.abs(plant.D), initial=0.0)):
             raise NumericalError(f"plant shift G does not reproduce D (error {mismatch:.2e})")
-    deck = _Deck.of(meta["basis"])
+    deck = ModalDeck.of(meta["basis"])
     eta0, initial = initial_modal_twist(deck, theta0)
     a, b = deck.main
     points = {"mid": 0.5 * (a + b), "third": a + (b - a) / 3.0}
@@ -641,9 +422,7 @@ def _simulate(
 
 __all__ = [
     "FLAP_LIMIT_DEG",
-    "LoopHistory",
-    "SimulationResult",
-    "initial_modal_twist",
+    "MAX_STEPS",
     "simulate",
     "simulate_designed",
 ]

@@ -1,4 +1,15 @@
-"""Stability analysis: eigenvalues along a wind-speed sweep and the critical speeds."""
+"""Stability analysis: eigenvalues along a wind-speed sweep and the critical speeds.
+
+`run_stability` builds the aeroelastic model of the 2-DOF section or of the
+bridge in its lowest vertical and torsional modes (`core.aero`), sweeps the
+wind speed (`core.stability.tracking`) and returns a `StabilityResult`: the
+critical speeds (m/s) with their frequency (Hz), the zero-wind mode that
+dominates the crossing, the p-k check with the exact ``C(k)``
+(`core.stability.pk`), the complex mode shape along the span and, for the
+bridge, the modal-truncation check; and the tracked branches (frequency in
+Hz and damping ratio against speed) for the plots.  The method is in
+``docs/method-stability.md``.
+"""
 
 from __future__ import annotations
 
@@ -8,15 +19,28 @@ from typing import Any
 
 import numpy as np
 
-from core.aero import aeroelastic
+from core.aero import (
+    ThinAerofoil,
+    aero_model,
+    complex_shape,
+    modal_basis,
+    resolve_section,
+    section_basis,
+    state_matrix,
+    truncation_check,
+)
 from core.progress import Progress, check_cancel
 from core.session import Session
-from core.stability import pk
-from core.stability import tracking as stability
+from core.stability.pk import pk_flutter, static_divergence
+from core.stability.tracking import REAL_TOL, dominant_mode, nearest_branch, sweep
 
 
 @dataclass(frozen=True)
 class CriticalSpeed:
+    """One critical speed: where a complex pair (flutter) or a real eigenvalue
+    (divergence) crosses into the right half plane; ``eigenvalue`` in 1/s as
+    ``(real, imag)``."""
+
     kind: str  # "flutter" | "divergence"
     speed: float  # m/s
     frequency_hz: float
@@ -94,25 +118,25 @@ def run_stability(
     """
     model = model or session.analysis.model
     speeds = speeds or session.analysis.speeds.values()
-    aero = aeroelastic.aero_model(session, theory)
+    aero = aero_model(session, theory)
     section_info = None
     if model == "section":
-        props = aeroelastic.resolve_section(session)
-        basis = aeroelastic.section_basis(props)
+        props = resolve_section(session)
+        basis = section_basis(props)
         omega = 2 * np.pi * np.array([props.f_heave, props.f_pitch])
         section_info = props.__dict__ | {"derived": list(props.derived)}
         half_chord = props.half_chord
-        aero = aeroelastic.aero_model(session, theory, half_chord=half_chord)
+        aero = aero_model(session, theory, half_chord=half_chord)
     else:
-        basis = aeroelastic.modal_basis(session, session.analysis.aero_modes)
+        basis = modal_basis(session, session.analysis.aero_modes)
         omega = basis.extra["omega"]
         half_chord = session.bridge.girder.half_chord
     check_cancel(cancel)
 
     def state(U: float) -> np.ndarray:
-        return aeroelastic.state_matrix(basis, aero, U)
+        return state_matrix(basis, aero, U)
 
-    spectra, branches, crossings = stability.sweep(
+    spectra, branches, crossings = sweep(
         state,
         basis.size,
         speeds,
@@ -125,9 +149,9 @@ def run_stability(
     critical = []
     stiffness = np.diag(np.asarray(basis.K))  # strain-energy weights of the coordinates
     torsional = "torsion" if basis.kind == "modal" else "pitch"
-    thin = isinstance(aero, aeroelastic.ThinAerofoil)
+    thin = isinstance(aero, ThinAerofoil)
     divergence_pk = (
-        pk.static_divergence(basis, half_chord=half_chord, rho=session.aero.rho)
+        static_divergence(basis, half_chord=half_chord, rho=session.aero.rho)
         if cross_check and thin
         else []
     )
@@ -135,7 +159,7 @@ def run_stability(
         check_cancel(cancel)
         pk_speed = pk_freq = None
         if cross_check and thin and crossing.kind == "flutter":
-            pk_speed, pk_freq = pk.pk_flutter(
+            pk_speed, pk_freq = pk_flutter(
                 basis,
                 crossing.speed,
                 abs(crossing.eigenvalue.imag),
@@ -147,24 +171,22 @@ def run_stability(
             pk_freq = 0.0
         truncation = None
         if cross_check and basis.kind == "modal":
-            truncation = aeroelastic.truncation_check(session, basis, aero, crossing, state)
+            truncation = truncation_check(session, basis, aero, crossing, state)
         critical.append(
             CriticalSpeed(
                 kind=crossing.kind,
                 speed=round(float(crossing.speed), 4),
                 frequency_hz=float(crossing.frequency_hz),
-                branch=stability.dominant_mode(
-                    crossing, basis.labels, np.sqrt(stiffness), among=torsional
-                ),
-                tracked_branch=stability.nearest_branch(branches, crossing),
+                branch=dominant_mode(crossing, basis.labels, np.sqrt(stiffness), among=torsional),
+                tracked_branch=nearest_branch(branches, crossing),
                 eigenvalue=(float(crossing.eigenvalue.real), float(crossing.eigenvalue.imag)),
                 pk_speed=pk_speed,
                 pk_frequency_hz=pk_freq,
-                shape=aeroelastic.complex_shape(basis, crossing.vector, half_chord),
+                shape=complex_shape(basis, crossing.vector, half_chord),
                 truncation=truncation,
             )
         )
-    real_tol = stability.REAL_TOL
+    real_tol = REAL_TOL
     lag_max = max(
         float(np.max(s.values.real[np.abs(s.values.imag) <= real_tol], initial=-np.inf))
         for s in spectra

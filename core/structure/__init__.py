@@ -1,5 +1,21 @@
-"""Structure: the Abdel-Ghaffar finite-element bridge (`assembly`), its natural
-modes (`modes`) and the modal analysis the faces show (`analysis`).
+"""Structure: the suspension bridge as a finite-element model and its natural modes.
+
+Modules:
+
+* `assembly` -- Abdel-Ghaffar's formulation: the mesh (`build_mesh`), the
+  parabolic cable geometry, the Hermitian and linear element matrices
+  (`hermite_mass`, `hermite_shapes`, `linear_mass`, ...) and the sparse
+  mass and stiffness on the free DOFs (`assemble` -> `StructuralModel`).
+  Six DOFs per node, ``v, v', l, l', u, theta`` (indices `V`, `RV`, ..., `T`;
+  ``DOFS_PER_NODE * node + dof``);
+* `modes` -- natural modes per kind, merged in frequency order and labelled
+  ``V1``, ``T1``, ``L1`` ... with their symmetry (`natural_modes` -> `Modes`),
+  and Rayleigh damping on the first vertical and torsional modes
+  (`rayleigh_damping`);
+* `analysis` -- the modal analysis the faces show (`run_modes` ->
+  `ModesResult`).
+
+Signs and DOF order: ``docs/conventions.md``, "Coordinates and signs".
 """
 
 from core.structure.analysis import ModesResult, run_modes

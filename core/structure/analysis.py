@@ -14,6 +14,9 @@ from core.structure.modes import displacement_field, natural_modes, rayleigh_dam
 
 @dataclass(frozen=True)
 class ModeInfo:
+    """One natural mode: 1-based ``index``, frequency (Hz), period (s), kind,
+    symmetry, label (e.g. ``"T1 symmetric torsion"``) and nodal ``shape``."""
+
     index: int
     frequency_hz: float
     period_s: float

@@ -21,14 +21,21 @@ The additional cable tension is shared by all spans (``stretch = "shared"``:
 saddles free, one ``L_E`` over the whole cable) or independent per span
 (``"per-span"``: fixed saddles, rigid towers).
 
-Degrees of freedom per node, in this order: ``v, v', l, l', u, theta``
-(``v`` positive down as ``h`` in design.md; signs do not affect frequencies).
+Degrees of freedom per node, in this order (`DOF_NAMES`, indices `V, RV, L,
+RL, U, T`): ``v, v', l, l', u, theta``.  ``x`` is the span coordinate (m from
+the left end of the first span) and the rotations are the slopes ``dv/dx``,
+``dl/dx``.  ``v`` is positive down and ``theta`` nose-up: the aerodynamic
+stage reads them as the heave ``h`` and pitch ``alpha`` of the deck loads.
+``l`` (girder) and ``u`` (cable) are lateral, positive the same way; no load
+acts on them.  Signs do not affect the frequencies.  Global index of a DOF:
+``DOFS_PER_NODE * node + dof``.  See ``docs/conventions.md``, "Coordinates and
+signs".
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 import scipy.sparse as sp
@@ -324,7 +331,6 @@ class StructuralModel:
     M: sp.csr_matrix
     K: sp.csr_matrix
     free: np.ndarray
-    _index: dict = field(default_factory=dict, repr=False, compare=False)
 
     @property
     def n_dof(self) -> int:
@@ -345,10 +351,6 @@ class StructuralModel:
         idx, nodes = self.dofs_of(dof)
         out[nodes] = vector[idx]
         return out
-
-    def restrict(self, matrix: sp.spmatrix) -> sp.csr_matrix:
-        """Restrict a global matrix to the free DOFs."""
-        return matrix.tocsr()[self.free][:, self.free]
 
 
 class _Assembler:

@@ -4,6 +4,12 @@ Vertical, lateral and torsional motions are uncoupled in the structural model,
 so each kind is solved as its own symmetric-definite eigenproblem
 ``K phi = omega^2 M phi`` (dense for the sizes of a normal mesh, shift-invert
 Lanczos beyond), and the modes are then merged in frequency order.
+
+Each mode is labelled by its kind and its rank within that kind, ``V1, V2, ...``
+(vertical), ``T1, ...`` (torsional), ``L1, ...`` (lateral), followed by its
+symmetry about the main-span centre and its kind, e.g. ``"V1 antisymmetric
+vertical"``, ``"T1 symmetric torsion"``.  Mode shapes are mass-normalised.
+Rayleigh damping is fitted on the first vertical and first torsional modes.
 """
 
 from __future__ import annotations
@@ -15,7 +21,7 @@ import scipy.linalg as la
 import scipy.sparse.linalg as sla
 
 from core.errors import NumericalError
-from core.structure.assembly import DOFS_PER_NODE, KIND_OF_DOF, L, StructuralModel, T, V
+from core.structure.assembly import L, StructuralModel, T, V
 
 KIND_LETTER = {"vertical": "V", "torsional": "T", "lateral": "L"}
 KIND_NOUN = {"vertical": "vertical", "torsional": "torsion", "lateral": "lateral"}
@@ -169,8 +175,6 @@ def displacement_field(model: StructuralModel, shape: np.ndarray, kind: str) -> 
 
 
 __all__ = [
-    "DOFS_PER_NODE",
-    "KIND_OF_DOF",
     "Modes",
     "RayleighDamping",
     "classify_symmetry",

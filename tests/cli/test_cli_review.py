@@ -6,10 +6,9 @@ import json
 
 from typer.testing import CliRunner
 
-from core.review.records import result_record
-from core.session.files import bundled_path, save_session
-from core.session.params import validate
-from core.stability.analysis import run_stability
+from core.review import result_record
+from core.session import bundled_path, save_session, validate
+from core.stability import run_stability
 from flaptui.cli import app
 
 runner = CliRunner()

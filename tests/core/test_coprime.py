@@ -1,4 +1,5 @@
-"""Glover-McFarlane synthesis and the coprime robustness index (core.control.coprime).
+"""Glover-McFarlane synthesis and the coprime robustness index (core.control.coprime,
+core.control.robustness).
 
 Independent routes used as references:
 - closed forms for first-order SISO plants (derived in docs/method-control.md),
@@ -20,17 +21,14 @@ import scipy.linalg as sla
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from core.control.coprime import (
-    as_abcd,
+from core.control.coprime import gamma_min, ncf_riccati, ncfsyn, normalized_left_coprime
+from core.control.robustness import (
     closed_loop,
-    gamma_min,
     generalised_plant,
-    ncf_riccati,
-    ncfsyn,
-    normalized_left_coprime,
     robustness_blocks,
     robustness_index,
 )
+from core.control.systems import as_abcd
 from core.errors import InputError, NumericalError
 
 SQRT2 = math.sqrt(2.0)

@@ -1,11 +1,12 @@
 """Tests of core.aero.flap_loads: T-functions, geometry, time-domain split, harmonic loads.
 
 The closed forms are checked against routes that share none of their code:
-the paper's plain-deck eq. 3-4, a direct transcription of the NACA 496 loads
-of ``reference/formulas.md``, Glauert's steady flap theory, and a
-frequency-domain discrete-vortex solution (``tests/core/vortex_panel.py``)
-that uses neither T-functions nor Theodorsen's function and models the
-leading flap as itself rather than by superposition.
+the paper's plain-deck eq. 3-4, a direct transcription of Theodorsen's
+NACA Report 496 loads (``docs/method-flaps.md`` section 3), Glauert's steady
+flap theory, and a frequency-domain discrete-vortex solution
+(``tests/core/vortex_panel.py``) that uses neither T-functions nor
+Theodorsen's function and models the leading flap as itself rather than by
+superposition.
 """
 
 from __future__ import annotations
@@ -290,8 +291,8 @@ def test_leading_flap_is_pitch_about_hinge_minus_trailing_flap():
     a, e, k = 0.1, -0.7, 0.4
     L = section_loads(k, half_chord=B, rho=RHO, speed=U, axis=a, lead_hinge=e)
     plate = L[:, 1] + (a - e) * B * L[:, 0]  # pitch about the hinge
-    # A trailing flap at c = e (outside trail_hinge's range), from formulas.md.
-    cut = _formulas_md(k, B, RHO, U, a, e)[:, 2]
+    # A trailing flap at c = e (outside trail_hinge's range), from NACA 496.
+    cut = _naca496_loads(k, B, RHO, U, a, e)[:, 2]
     np.testing.assert_allclose(L[:, 3], plate - cut, rtol=1e-12)
 
 
@@ -318,8 +319,8 @@ def test_heave_and_pitch_columns_are_plain_theodorsen(k):
     np.testing.assert_allclose(L[:, :2], _paper_eq_3_4(k, B, RHO, U), rtol=1e-12)
 
 
-def _formulas_md(k: float, b: float, rho: float, U: float, a: float, c: float) -> np.ndarray:
-    """``reference/formulas.md``'s P and M_alpha, read term by term, per [h, alpha, beta]."""
+def _naca496_loads(k: float, b: float, rho: float, U: float, a: float, c: float) -> np.ndarray:
+    """NACA Report 496's P and M_alpha, read term by term, per [h, alpha, beta]."""
     t = t_functions(c, a)
     s = 1j * k * U / b
     Cc = theodorsen(k)
@@ -353,7 +354,7 @@ def _formulas_md(k: float, b: float, rho: float, U: float, a: float, c: float) -
 def test_trailing_flap_matches_naca_496_as_written(a, c):
     for k in (0.05, 0.5, 2.0):
         L = section_loads(k, half_chord=B, rho=RHO, speed=U, axis=a, trail_hinge=c)
-        np.testing.assert_allclose(L[:, :3], _formulas_md(k, B, RHO, U, a, c), rtol=1e-12)
+        np.testing.assert_allclose(L[:, :3], _naca496_loads(k, B, RHO, U, a, c), rtol=1e-12)
 
 
 def test_section_loads_is_the_time_domain_split_at_s_equal_i_omega():

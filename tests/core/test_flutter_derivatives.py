@@ -1,8 +1,9 @@
-"""Tests of core.aero.flutter_derivatives: thin plate, CSV tables, sign check, Roger fit.
+"""Tests of core.aero.flutter_derivatives (thin plate, sign check), core.aero.derivatives_csv
+(CSV tables) and core.aero.roger (Roger fit).
 
 The thin-plate derivatives are checked against Theodorsen's loads written out
-here from reference/formulas.md (an independent route from the paper's
-eq. 20), against hand values from the published table of F and G, and
+here from NACA Report 496 (a = 0, no flap: an independent route from the
+paper's eq. 20), against hand values from the published table of F and G, and
 against their K -> 0 and K -> inf limits.
 """
 
@@ -17,16 +18,14 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from core.aero.derivatives_csv import load_table, save_table
 from core.aero.flutter_derivatives import (
     DERIVATIVE_NAMES,
     FlutterDerivatives,
     check_signs,
-    default_poles,
-    load_table,
-    roger_fit,
-    save_table,
     thin_plate,
 )
+from core.aero.roger import default_poles, roger_fit
 from core.aero.theodorsen import theodorsen
 from core.errors import InputError
 
@@ -49,7 +48,7 @@ def dimensionless_scale() -> np.ndarray:
 
 
 # ---------------------------------------------------------------------------
-# Theodorsen's loads (reference/formulas.md, a = 0, no flap)
+# Theodorsen's loads (NACA Report 496, a = 0, no flap)
 # ---------------------------------------------------------------------------
 
 

@@ -1,4 +1,4 @@
-"""The open-loop control plant (core/plant.py, docs/method-plant.md).
+"""The open-loop control plant (core.plant, docs/method-plant.md).
 
 Independent routes: the descriptor pencil of the paper's eq. 45-48, the
 stability analysis' state matrix, a direct frequency-domain solve of the same
@@ -21,8 +21,9 @@ from core.aero import aeroelastic as ae
 from core.aero.flap_loads import section_loads, t_functions
 from core.aero.theodorsen import theodorsen
 from core.errors import InputError
-from core.plant.plant import build_plant, plant_equations
-from core.session.files import load_session
+from core.plant import run_plant
+from core.plant.build import build_plant, plant_equations
+from core.session import load_session
 from core.stability.analysis import run_stability
 from core.structure.assembly import DOFS_PER_NODE, RV, T, V, hermite_shapes, linear_shapes
 
@@ -373,3 +374,26 @@ def test_bad_requests_name_the_key(overrides, call, path, words):
         build_plant(session, speed, **kwargs)
     assert path in info.value.paths
     assert words in str(info.value)
+
+
+def test_channels_by_name_or_index_and_errors_naming_the_argument():
+    session, _ = load_session("long-span-2400", [])
+    plant = build_plant(session, 30.0, model="section")
+    assert plant.frequency_response([0.5], "beta_l", "alpha").shape == (1,)
+    assert plant.frequency_response([0.5], 1, 0)[0] == plant.frequency_response([0.5])[0, 0, 1]
+    for kwargs, path, words in (
+        ({"input": "beta_x"}, "input", "unknown channel 'beta_x'; one of beta_t, beta_l"),
+        ({"input": -1}, "input", "index must be 0..1, got -1"),
+        ({"output": 1}, "output", "index must be 0..0, got 1"),
+        ({"output": 0.5}, "output", "must be a channel name or index"),
+    ):
+        with pytest.raises(InputError) as info:
+            plant.frequency_response([0.5], **kwargs)
+        assert info.value.paths == [path] and words in str(info.value)
+        with pytest.raises(InputError) as info:
+            run_plant(session, 30.0, model="section", **kwargs)
+        assert info.value.paths == [path] and words in str(info.value)
+        assert "--" not in str(info.value)
+    with pytest.raises(InputError) as info:
+        run_plant(session, 0.0, model="section")
+    assert info.value.paths == ["control.plant_speed"]

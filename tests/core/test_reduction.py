@@ -9,8 +9,9 @@ import numpy as np
 import pytest
 from slycot import ab09md
 
-from core.control.coprime import ncfsyn, robustness_blocks, robustness_index
+from core.control.coprime import ncfsyn
 from core.control.reduction import balanced_truncation, hankel_singular_values
+from core.control.robustness import robustness_blocks, robustness_index
 from core.errors import NumericalError
 
 

@@ -1,4 +1,5 @@
-"""Robust designs along the wind speed (core.control.robust), on the 2400 m design example.
+"""Robust designs along the wind speed (core.control: design, sweep, compensators,
+responses, layout), on the 2400 m design example.
 
 Independent routes used as references:
 - the exported ``.npz`` files, loaded back and closed with ``robustness_index``;
@@ -27,21 +28,18 @@ import numpy as np
 import pytest
 import scipy.linalg as sla
 
-from core.control import robust
-from core.control.coprime import normalized_left_coprime, robustness_index
-from core.control.robust import (
-    compensator_sweep,
-    controller_frequency_response,
-    design_controller,
-    layout_study,
-    limit_speed,
-    magnitude_map,
-    robust_sweep,
-)
+from core.control import design as design_module
+from core.control.compensators import compensator_sweep
+from core.control.coprime import normalized_left_coprime
+from core.control.design import design_controller
+from core.control.layout import layout_study, limit_speed
+from core.control.responses import controller_frequency_response, magnitude_map
+from core.control.robustness import robustness_index
+from core.control.sweep import robust_sweep
+from core.control.systems import as_abcd
 from core.errors import Cancelled, InputError, NumericalError
-from core.plant.plant import build_plant
-from core.session.files import bundled_path
-from core.session.params import validate
+from core.plant import build_plant, state_space_response
+from core.session import bundled_path, validate
 
 SECTION_SPEEDS = [47.4, 50.4, 53.4, 56.4, 59.4, 62.4, 65.4]  # flutter - 7 .. divergence - 2
 ABOVE_DIVERGENCE = 69.4  # divergence + 2 m/s
@@ -89,7 +87,7 @@ def hankel_gamma_min(plant) -> float:
 def grid_gamma(plant, controller, omega) -> float:
     """``max_w sigma_max([K; I] (I - P K)^-1 [P I])`` on a frequency grid."""
     P = plant.frequency_response(omega)
-    K = robust._response(controller, omega)
+    K = state_space_response(*as_abcd(controller), omega)
     p = P.shape[1]
     peak = 0.0
     for Pw, Kw in zip(P, K, strict=True):
@@ -319,14 +317,14 @@ def test_compensator_errors_name_the_key(session, data):
 
 
 def test_a_failed_speed_gives_none_and_the_sweep_goes_on(session, monkeypatch):
-    real = robust._synthesise
+    real = design_module._synthesise
 
     def failing(plant, factor):
         if plant.speed == 56.4:
             raise NumericalError("synthesis failed: injected")
         return real(plant, factor)
 
-    monkeypatch.setattr(robust, "_synthesise", failing)
+    monkeypatch.setattr(design_module, "_synthesise", failing)
     result = robust_sweep(session, design="section", speeds=[50.0, 56.4, 60.0], order=4)
     data = strict_json(result)
     assert data["gamma"][1] is None and data["gamma_min"][1] is None
@@ -358,6 +356,9 @@ def test_cancel_stops_a_sweep(session):
         ({"design": "bridge"}, "control.design"),
         ({"gamma_factor": 0.9}, "control.gamma_factor"),
         ({"order": -1}, "control.order"),
+        ({"order": 0}, "control.order"),  # None is the only "no reduction"
+        ({"gamma_factor": "1.1"}, "control.gamma_factor"),
+        ({"speeds": "50:40:1"}, "control.speeds.stop"),
         ({"flaps": 40, "design": "fe"}, "flaps.count"),
         ({"flaps": 0, "design": "fe"}, "flaps.count"),
         ({"flaps": 11, "coverage": 0.5}, "flaps.coverage"),

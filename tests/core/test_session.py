@@ -11,6 +11,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from core.errors import InputError
+from core.session.bridge import Cables
 from core.session.files import (
     apply_overrides,
     bundled_names,
@@ -19,14 +20,10 @@ from core.session.files import (
     save_session,
     set_path,
 )
-from core.session.params import (
-    Cables,
-    Session,
-    field_specs,
-    json_schema,
-    reference_markdown,
-    validate,
-)
+from core.session.reference import reference_markdown
+from core.session.schema import json_schema
+from core.session.session import Session, validate
+from core.session.spec import field_specs
 
 
 def problems_of(data) -> list[str]:
@@ -206,7 +203,7 @@ def test_docs_hold_the_current_reference_table():
 
     doc = Path(__file__).parents[2] / "docs" / "sessions.md"
     assert reference_markdown() in doc.read_text(), (
-        "docs/sessions.md is out of date: regenerate with `python -m core.session.params`"
+        "docs/sessions.md is out of date: regenerate with `python -m core.session.reference`"
     )
 
 

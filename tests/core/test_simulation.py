@@ -1,4 +1,4 @@
-"""Time responses from an initial twist (core.simulation.response), 2400 m design example.
+"""Time responses from an initial twist (core.simulation), 2400 m design example.
 
 Acceptance (paper Figs 19-20): at 61 m/s, between the open-loop flutter
 (54.43 m/s) and divergence (67.39 m/s) speeds, with 11 flaps and the
@@ -21,16 +21,14 @@ import numpy as np
 import pytest
 import scipy.linalg as sla
 
-from core.control.coprime import closed_loop
-from core.control.robust import design_controller
+from core.control import closed_loop, design_controller
 from core.errors import InputError
-from core.plant.plant import plant_equations
-from core.session.files import load_session
+from core.plant import plant_equations
+from core.session import load_session
+from core.simulation.deck import ModalDeck, initial_modal_twist
 from core.simulation.response import (
     FLAP_LIMIT_DEG,
-    _Deck,
     _march,
-    initial_modal_twist,
     simulate,
     simulate_designed,
 )
@@ -106,7 +104,7 @@ def test_mid_span_pitch_is_the_loops_own_output(session, designed):
     m = plant.B.shape[1]
     # the same initial state: the modal twist in the q states, everything else zero
     _, meta = plant_equations(session, SPEED, model="fe", flaps=11)
-    eta0, _ = initial_modal_twist(_Deck.of(meta["basis"]), math.radians(2.0))
+    eta0, _ = initial_modal_twist(ModalDeck.of(meta["basis"]), math.radians(2.0))
     x0 = np.zeros(A.shape[0])
     x0[: len(eta0)] = eta0
     for j in (0, 37, 123, 200):

@@ -128,7 +128,7 @@ def test_measured_table_relative_to_the_session(tmp_path):
     """A derivatives table next to the session file (here: the thin plate, as CSV)."""
     import json
 
-    from core.aero.flutter_derivatives import save_table, thin_plate
+    from core.aero import save_table, thin_plate
     from core.session.files import bundled_path
 
     save_table(thin_plate(np.geomspace(0.02, 8.0, 120)), tmp_path / "fd.csv", abscissa="Vr")

@@ -10,7 +10,7 @@ import pytest
 import scipy.linalg
 from scipy.optimize import brentq
 
-from core.session.params import Bridge, Cables, Girder
+from core.session import Bridge, Cables, Girder
 from core.structure.assembly import assemble, cable_geometry, hermite_integral, hermite_mass
 from core.structure.modes import natural_modes
 

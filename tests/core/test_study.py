@@ -23,8 +23,8 @@ from types import SimpleNamespace
 import pytest
 
 from core.errors import InputError, NumericalError
-from core.session.params import validate
-from core.study.study import (
+from core.session import validate
+from core.study import (
     BLAS_ENV,
     ResultsFile,
     append_record,
@@ -370,7 +370,7 @@ def test_run_point_records_failures(base, monkeypatch):
 def test_blas_threads_limit_and_restore():
     import numpy as np
 
-    from core.study.study import _openblas_controls, current_blas_threads
+    from core.study.blas import _openblas_controls, current_blas_threads
 
     np.dot(np.ones((4, 4)), np.ones(4))  # numpy's OpenBLAS is loaded
     controls = _openblas_controls()
@@ -438,7 +438,7 @@ def test_latest_record_of_a_fingerprint_wins():
 
 def test_default_results_path(tmp_path, monkeypatch):
     assert default_results_path(tmp_path / "bridge.json") == tmp_path / "bridge.study.jsonl"
-    from core.session.files import bundled_path
+    from core.session import bundled_path
 
     monkeypatch.chdir(tmp_path)
     assert default_results_path(bundled_path("great-belt")) == tmp_path / "great-belt.study.jsonl"
@@ -551,7 +551,7 @@ def test_failed_points_are_recorded_and_the_study_goes_on(base, tmp_path, monkey
 
 
 def test_importing_the_study_module_pulls_in_no_dask():
-    code = "import sys, core.study.study; assert 'distributed' not in sys.modules, 'distributed'"
+    code = "import sys, core.study; assert 'distributed' not in sys.modules, 'distributed'"
     subprocess.run([sys.executable, "-c", code], check=True, cwd=ROOT, env=child_env())
 
 
@@ -594,7 +594,7 @@ def test_a_worker_that_dies_is_recorded_and_retried(base, tmp_path, reference, l
     out = tmp_path / "s.jsonl"
 
     def crashing(data, settings, *, params):
-        from core.study.study import run_point
+        from core.study import run_point
 
         if params == {"flaps.trail_width": 2.0, "flaps.lead_width": 3.0}:
             os._exit(3)  # the worker process dies mid-task
@@ -705,7 +705,7 @@ def test_study_on_an_existing_scheduler(base, tmp_path, reference, scheduler_add
 
 
 def test_unreachable_scheduler_is_an_input_error(base, tmp_path, monkeypatch):
-    monkeypatch.setattr("core.study.study.CONNECT_TIMEOUT", 1.0)
+    monkeypatch.setattr("core.study.runner.CONNECT_TIMEOUT", 1.0)
     with socket.socket() as sock:
         sock.bind(("127.0.0.1", 0))
         port = sock.getsockname()[1]  # nothing listens once closed
@@ -718,7 +718,7 @@ def test_unreachable_scheduler_is_an_input_error(base, tmp_path, monkeypatch):
 
 KILLED_STUDY = """
 import json, sys
-from core.study.study import run_study
+from core.study import run_study
 base = json.loads(sys.argv[1])
 run_study(base, json.loads(sys.argv[2]), json.loads(sys.argv[3]), out_path=sys.argv[4], workers=2)
 """

@@ -1,7 +1,9 @@
-"""Tests of core.aero.theodorsen: the exact function, its continuation, and every approximation.
+"""Tests of Theodorsen's function: the exact function and its continuation
+(core.aero.theodorsen), RationalC (core.aero.rational_c) and every approximation
+(core.aero.circulation_models).
 
-Reference values come from outside the module (published tables, the
-paper's Bessel form, a Poisson-integral quadrature), never from the module's
+Reference values come from outside the modules (published tables, the
+paper's Bessel form, a Poisson-integral quadrature), never from the modules'
 own output.
 """
 
@@ -19,20 +21,16 @@ from numpy.polynomial import polynomial as npoly
 from scipy.integrate import quad
 from scipy.special import jv, yv
 
-from core.aero.theodorsen import (
-    ERROR_GRID_POINTS,
-    K_MAX,
-    K_MIN,
+from core.aero.circulation_models import (
     MAX_FIT_ORDER,
-    RationalC,
     approximation,
     circulation,
     fit,
     jones,
     quartic,
-    theodorsen,
-    theodorsen_s,
 )
+from core.aero.rational_c import ERROR_GRID_POINTS, K_MAX, K_MIN, RationalC
+from core.aero.theodorsen import theodorsen, theodorsen_s
 
 # Documented error bounds (docs/method-theodorsen.md): measured values are
 # jones 0.0145, corrected quartic 0.0041, fit(4) 0.0015, printed eq. 11 0.86.

@@ -1,0 +1,497 @@
+"""The robust flap controller designed at one wind speed (paper section 5).
+
+Every controller here follows the **positive feedback** convention ``u = K y``
+(``docs/conventions.md``, "Feedback convention"): the flap angles
+``u = [beta_t1, beta_l1, ..., beta_tk, beta_lk]`` (rad) are ``K`` applied to
+the deck pitches ``y = [alpha_1 .. alpha_k]`` (rad), and the robustness index
+is (paper eq. 54)::
+
+    gamma = || [K; I] (I - P K)^-1 [P  I] ||_inf  >= 1.
+
+The reported ``gamma`` is always the **achieved** index of the controller on
+the plant it is closed around (`core.control.robustness.robustness_index`);
+the level the synthesis was asked for, ``gamma_design = gamma_factor *
+gamma_min`` of the synthesis plant, is reported next to it.  ``None`` means
+"no stabilising controller" (synthesis failed, or the loop is unstable), never
+NaN.
+
+Designs (`core.control.request.DESIGNS`):
+
+``"section"``
+    Glover-McFarlane (`core.control.coprime.ncfsyn`) on the 2-DOF section
+    plant; the index is measured on that section plant.
+``"diagonal"``
+    The section controller of that speed applied to every flapped element of
+    the bridge, ``K = diag(K_s, ..., K_s)`` mapping ``alpha_i`` to
+    ``[beta_ti, beta_li]``; the index and ``gamma_min`` are the bridge
+    plant's.
+``"fe"``
+    ``ncfsyn`` directly on the bridge plant (all flapped elements at once).
+
+With ``order`` the controller is reduced by balanced truncation
+(`core.control.reduction.balanced_truncation`; for ``"diagonal"`` the
+per-element section compensator is reduced) and ``gamma_reduced`` is the achieved index of
+the reduced controller on the same plant.
+
+Method notes and measured numbers: ``docs/method-robust.md``.
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import control as ct
+import numpy as np
+import scipy.linalg as sla
+from numpy.typing import NDArray
+
+from core.control.coprime import gamma_min, ncfsyn
+from core.control.reduction import ReductionReport, balanced_truncation
+from core.control.request import DesignRequest, design_request
+from core.control.robustness import robustness_index
+from core.control.systems import SystemLike, as_abcd
+from core.errors import InputError, NumericalError, Problem
+from core.jsonsafe import finite_or_none as _finite
+from core.plant import Plant, build_plant, check_speed
+from core.session import Session, write_atomic_with
+
+#: Text stored with every exported controller.
+FEEDBACK = "positive: u = K y"
+
+
+def _zero_controller(plant: Plant) -> tuple[NDArray, ...]:
+    """``K = 0`` (no states) for a plant: the open loop's robustness index."""
+    m, p = plant.B.shape[1], plant.C.shape[0]
+    return np.zeros((0, 0)), np.zeros((0, p)), np.zeros((m, 0)), np.zeros((m, p))
+
+
+def _named(system: SystemLike, plant: Plant) -> ct.StateSpace:
+    """``system`` as a controller of ``plant``: inputs the plant outputs, outputs its inputs."""
+    A, B, C, D = as_abcd(system)
+    return ct.ss(
+        A,
+        B,
+        C,
+        D,
+        dt=0,
+        inputs=list(plant.output_names),
+        outputs=list(plant.input_names),
+        states=[f"xk{i + 1}" for i in range(A.shape[0])],
+    )
+
+
+def _savez_atomic(path: Path, data: dict[str, Any]) -> Path:
+    """``np.savez`` to ``path`` atomically (temporary file, fsync, rename)."""
+    return write_atomic_with(path, lambda handle: np.savez(handle, **data))
+
+
+@dataclass(frozen=True, eq=False)
+class DesignedController:
+    """A robust controller designed at one wind speed, and how well it does.
+
+    Attributes
+    ----------
+    speed : float
+        Wind speed (m/s).
+    design : str
+        ``"section"``, ``"diagonal"`` or ``"fe"``.
+    plant : Plant
+        The plant the loop is closed around and the indices are measured on
+        (the section plant for ``"section"``, the bridge plant otherwise).
+    controller : control.StateSpace
+        The full controller, ``u = K y`` (positive feedback): inputs
+        ``plant.output_names`` (rad), outputs ``plant.input_names`` (rad).
+        For ``"diagonal"``, ``k`` copies of the section controller.
+    gamma : float or None
+        Achieved robustness index of ``controller`` on ``plant``; ``None``
+        when the loop is not stable.
+    gamma_design : float
+        The synthesis level ``factor * gamma_min`` of the synthesis plant (a
+        guaranteed bound there; for ``"diagonal"`` it is the section's).
+    gamma_min : float or None
+        Optimal index of ``plant`` (``None`` if its Riccati equations fail).
+    synthesis_gamma_min : float
+        Optimal index of the plant the controller was synthesised on (the
+        section for ``"section"`` and ``"diagonal"``).
+    factor : float
+        ``gamma_factor`` used.
+    reduced : control.StateSpace or None
+        The balanced-truncated controller (``order`` requested), else ``None``.
+    gamma_reduced : float or None
+        Achieved index of ``reduced`` on ``plant``.
+    reduction : ReductionReport or None
+        Hankel singular values and the error bound of the truncation (of the
+        per-element compensator for ``"diagonal"``).
+    gamma_open_loop : float or None
+        Index with ``K = 0``: ``||[P I]||_inf`` for a stable plant, ``None``
+        when it is unstable (paper Fig. 15, "no control").
+    element_controller : control.StateSpace or None
+        ``"diagonal"`` only: the per-element section compensator applied
+        (reduced when ``order`` was given).
+    notes : tuple of str
+    timings : dict
+        Seconds spent in ``plant``, ``synthesis``, ``index``, ``reduction``.
+    """
+
+    speed: float
+    design: str
+    plant: Plant
+    controller: ct.StateSpace
+    gamma: float | None
+    gamma_design: float
+    gamma_min: float | None
+    synthesis_gamma_min: float
+    factor: float
+    reduced: ct.StateSpace | None = None
+    gamma_reduced: float | None = None
+    reduction: ReductionReport | None = None
+    requested_order: int | None = None
+    gamma_open_loop: float | None = None
+    element_controller: ct.StateSpace | None = None
+    notes: tuple[str, ...] = ()
+    timings: dict[str, float] = field(default_factory=dict)
+
+    @property
+    def controller_order(self) -> int:
+        """States of the full controller."""
+        return int(self.controller.nstates)
+
+    @property
+    def reduced_order(self) -> int | None:
+        """States of the reduced controller, if any."""
+        return None if self.reduced is None else int(self.reduced.nstates)
+
+    @property
+    def active(self) -> ct.StateSpace:
+        """The controller to implement: the reduced one when it exists, else the full one."""
+        return self.controller if self.reduced is None else self.reduced
+
+    @property
+    def active_gamma(self) -> float | None:
+        """Achieved index of `active`."""
+        return self.gamma if self.reduced is None else self.gamma_reduced
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready summary (no matrices)."""
+        return {
+            "speed": self.speed,
+            "design": self.design,
+            "model": self.plant.model,
+            "feedback": FEEDBACK,
+            "gamma": _finite(self.gamma),
+            "gamma_design": _finite(self.gamma_design),
+            "gamma_min": _finite(self.gamma_min),
+            "synthesis_gamma_min": _finite(self.synthesis_gamma_min),
+            "gamma_factor": self.factor,
+            "gamma_open_loop": _finite(self.gamma_open_loop),
+            "gamma_reduced": _finite(self.gamma_reduced),
+            "plant_order": self.plant.order,
+            "plant_unstable_poles": len(self.plant.unstable_poles()),
+            "controller_order": self.controller_order,
+            "requested_order": self.requested_order,
+            "reduced_order": self.reduced_order,
+            "reduction": reduction_summary(self.reduction),
+            "inputs": list(self.plant.output_names),
+            "outputs": list(self.plant.input_names),
+            "flapped_elements": [e.to_dict() for e in self.plant.flapped_elements],
+            "notes": list(self.notes),
+            "timings": {k: round(v, 4) for k, v in self.timings.items()},
+        }
+
+    def export(self, folder: str | os.PathLike[str]) -> list[Path]:
+        """Write ``plant_U{speed:g}.npz``, ``controller_U{speed:g}.npz`` (and
+        ``controller_reduced_U{speed:g}.npz`` with a reduction) into ``folder``.
+
+        The folder is created if needed; every file is written atomically
+        (temporary file in the same folder, then ``os.replace``).  Controller
+        files hold ``A, B, C, D``, ``input_names`` (the pitches),
+        ``output_names`` (the flaps), ``state_names``, ``speed``, ``design``,
+        ``feedback = "positive: u = K y"`` and the gamma values that exist.
+        """
+        target = Path(folder)
+        if target.exists() and not target.is_dir():
+            raise InputError(Problem("export_dir", f"{target} exists and is not a folder"))
+        target.mkdir(parents=True, exist_ok=True)
+        tag = f"U{self.speed:g}"
+        written = [self.plant.export(target / f"plant_{tag}.npz")]
+        written.append(
+            _savez_atomic(target / f"controller_{tag}.npz", self._arrays(self.controller, False))
+        )
+        if self.reduced is not None:
+            written.append(
+                _savez_atomic(
+                    target / f"controller_reduced_{tag}.npz", self._arrays(self.reduced, True)
+                )
+            )
+        return written
+
+    def _arrays(self, system: ct.StateSpace, reduced: bool) -> dict[str, Any]:
+        A, B, C, D = as_abcd(system)
+        data: dict[str, Any] = {
+            "A": A,
+            "B": B,
+            "C": C,
+            "D": D,
+            "state_names": np.array([f"xk{i + 1}" for i in range(A.shape[0])], dtype=str),
+            "input_names": np.array(self.plant.output_names, dtype=str),
+            "output_names": np.array(self.plant.input_names, dtype=str),
+            "speed": np.array(self.speed),
+            "design": np.array(self.design),
+            "model": np.array(self.plant.model),
+            "feedback": np.array(FEEDBACK),
+            "gamma_factor": np.array(self.factor),
+            "gamma_design": np.array(self.gamma_design),
+        }
+        values = {
+            "gamma": self.gamma_reduced if reduced else self.gamma,
+            "gamma_min": self.gamma_min,
+        }
+        for key, value in values.items():
+            if _finite(value) is not None:
+                data[key] = np.array(value)
+        if reduced and self.reduction is not None:
+            data["reduction_error_bound"] = np.array(self.reduction.error_bound)
+        return data
+
+
+def reduction_summary(report: ReductionReport | None) -> dict[str, Any] | None:
+    """JSON-ready summary of a truncation: orders, error bound, largest Hankel SVs."""
+    if report is None:
+        return None
+    discarded = report.discarded_hsv
+    return {
+        "original_order": report.original_order,
+        "order": report.order,
+        "n_unstable": report.n_unstable,
+        "error_bound": float(report.error_bound),
+        "largest_discarded_hsv": float(discarded[0]) if len(discarded) else 0.0,
+        "largest_hsv": float(report.hankel_sv[0]) if len(report.hankel_sv) else 0.0,
+    }
+
+
+def _synthesise(plant: Plant, factor: float) -> tuple[ct.StateSpace, float, float]:
+    """``ncfsyn`` on a plant, with the speed in the error message."""
+    try:
+        return ncfsyn(plant.to_statespace(), factor)
+    except NumericalError as exc:
+        raise NumericalError(
+            f"{plant.model} plant at {plant.speed:g} m/s: synthesis failed: {exc}"
+        ) from exc
+
+
+def plant_index(plant: Plant, controller: SystemLike) -> float | None:
+    """Achieved robustness index of ``controller`` on ``plant``.
+
+    ``None`` when the loop is unstable or ill-posed (never inf).
+    """
+    return _finite(robustness_index(plant.to_statespace(), controller))
+
+
+def open_loop_index(plant: Plant) -> float | None:
+    """Robustness index with ``K = 0``: ``||[P I]||_inf``, ``None`` for an unstable plant."""
+    return plant_index(plant, _zero_controller(plant))
+
+
+def gamma_text(gamma: float | None) -> str:
+    """An index for a progress line: ``"none (not stabilised)"`` or 3 digits."""
+    return "none (not stabilised)" if gamma is None else f"{gamma:.3g}"
+
+
+def _diagonal(element: ct.StateSpace, count: int) -> tuple[NDArray, ...]:
+    """``count`` copies of a 1-input, 2-output controller on the diagonal."""
+    A, B, C, D = as_abcd(element)
+    blocks = [sla.block_diag(*([M] * count)) for M in (A, B, C, D)]
+    n = A.shape[0] * count
+    # block_diag of empty (0, x) blocks keeps the right outer shape
+    blocks[0] = blocks[0].reshape(n, n)
+    blocks[1] = blocks[1].reshape(n, count)
+    blocks[2] = blocks[2].reshape(2 * count, n)
+    return tuple(blocks)
+
+
+def _reduce(
+    system: ct.StateSpace, order: int, notes: list[str], what: str
+) -> tuple[ct.StateSpace | None, ReductionReport | None]:
+    try:
+        reduced, report = balanced_truncation(system, order)
+    except NumericalError as exc:
+        notes.append(f"{what}: reduction to {order} states failed: {exc}")
+        return None, None
+    if report.order < order:
+        notes.append(
+            f"{what}: reduced to {report.order} states (asked {order}): the rest are "
+            "numerically non-minimal or the controller has fewer states"
+        )
+    return reduced, report
+
+
+def _plants(session: Session, request: DesignRequest, speed: float) -> tuple[Plant, Plant]:
+    """``(plant, synthesis_plant)``: the loop's plant and the one ``ncfsyn`` runs on."""
+    if request.design == "section":
+        section = build_plant(session, speed, model="section", flaps=request.flaps)
+        return section, section
+    bridge = build_plant(session, speed, model="fe", flaps=request.flaps)
+    if request.design == "fe":
+        return bridge, bridge
+    return bridge, build_plant(session, speed, model="section", flaps=request.flaps)
+
+
+@dataclass(frozen=True, eq=False)
+class _Controllers:
+    """The controllers made from one synthesis (see `DesignedController`)."""
+
+    full: ct.StateSpace
+    reduced: ct.StateSpace | None
+    report: ReductionReport | None
+    element: ct.StateSpace | None
+
+
+def _controllers(
+    raw: ct.StateSpace, plant: Plant, request: DesignRequest, notes: list[str]
+) -> _Controllers:
+    """Name, diagonalise (``"diagonal"``) and reduce (``order``) a synthesised controller."""
+    if request.design != "diagonal":
+        full = _named(raw, plant)
+        if request.order is None:
+            return _Controllers(full, None, None, None)
+        small, report = _reduce(full, request.order, notes, "controller")
+        return _Controllers(full, None if small is None else _named(small, plant), report, None)
+    element = ct.ss(*as_abcd(raw), dt=0)
+    k = len(plant.flapped_elements)
+    full = _named(_diagonal(element, k), plant)
+    if request.order is None:
+        return _Controllers(full, None, None, element)
+    small, report = _reduce(element, request.order, notes, "section compensator")
+    if small is None:
+        return _Controllers(full, None, report, element)
+    return _Controllers(full, _named(_diagonal(small, k), plant), report, small)
+
+
+def _plant_gamma_min(plant: Plant, notes: list[str]) -> float | None:
+    try:
+        return gamma_min(plant.to_statespace())
+    except NumericalError as exc:
+        notes.append(f"{plant.speed:g} m/s: gamma_min of the {plant.model} plant failed: {exc}")
+        return None
+
+
+def design_at(session: Session, request: DesignRequest, speed: float) -> DesignedController:
+    """The design of a validated request at one checked speed (m/s).
+
+    As `design_controller` without the validation; raises `NumericalError`
+    when the synthesis has no solution at this speed.
+    """
+    notes: list[str] = []
+    clock = time.perf_counter()
+    plant, synthesis_plant = _plants(session, request, speed)
+    timings = {"plant": time.perf_counter() - clock}
+
+    clock = time.perf_counter()
+    raw, gamma_design, synth_gmin = _synthesise(synthesis_plant, request.factor)
+    timings["synthesis"] = time.perf_counter() - clock
+
+    clock = time.perf_counter()
+    made = _controllers(raw, plant, request, notes)
+    timings["reduction"] = time.perf_counter() - clock
+
+    clock = time.perf_counter()
+    gamma = plant_index(plant, made.full)
+    if gamma is None:
+        notes.append(f"{speed:g} m/s: the controller does not stabilise the {plant.model} plant")
+    gamma_reduced = None if made.reduced is None else plant_index(plant, made.reduced)
+    if made.reduced is not None and gamma_reduced is None:
+        notes.append(f"{speed:g} m/s: the reduced controller does not stabilise the plant")
+    g_min = synth_gmin if plant is synthesis_plant else _plant_gamma_min(plant, notes)
+    open_loop = open_loop_index(plant)
+    timings["index"] = time.perf_counter() - clock
+    return DesignedController(
+        speed=float(speed),
+        design=request.design,
+        plant=plant,
+        controller=made.full,
+        gamma=gamma,
+        gamma_design=float(gamma_design),
+        gamma_min=_finite(g_min),
+        synthesis_gamma_min=float(synth_gmin),
+        factor=request.factor,
+        reduced=made.reduced,
+        gamma_reduced=gamma_reduced,
+        reduction=made.report,
+        requested_order=request.order,
+        gamma_open_loop=open_loop,
+        element_controller=made.element,
+        notes=tuple(notes),
+        timings=timings,
+    )
+
+
+def design_controller(
+    session: Session,
+    speed: float,
+    *,
+    design: str | None = None,
+    flaps: int | None = None,
+    coverage: float | None = None,
+    gamma_factor: float | None = None,
+    order: int | None = None,
+) -> DesignedController:
+    """Design the robust flap controller at one wind speed.
+
+    Parameters
+    ----------
+    session
+        Validated session (``aero.theory`` thin-aerofoil).
+    speed
+        Wind speed (m/s), > 0 (`core.plant.check_speed`: the error names
+        ``speed``).
+    design
+        ``"section"``, ``"diagonal"`` or ``"fe"``; default ``control.design``.
+    flaps, coverage
+        Number of flapped elements, or the fraction of the main span fitted
+        with flaps (not both); default the session's ``flaps`` block.
+    gamma_factor
+        Synthesis level over ``gamma_min`` (>= 1; 1 = optimal); default
+        ``control.gamma_factor``.
+    order
+        Reduce the controller to this many states by balanced truncation
+        (for ``"diagonal"``: the per-element compensator); default
+        ``control.order`` (an integer >= 1; no reduction when both are
+        ``None``).
+
+    Returns
+    -------
+    DesignedController
+        ``gamma`` is ``None`` when the controller does not stabilise the loop.
+
+    Raises
+    ------
+    InputError
+        A bad request (the message names the key).
+    NumericalError
+        The synthesis has no solution at this speed (Riccati failure).
+    """
+    request = design_request(
+        session,
+        design=design,
+        flaps=flaps,
+        coverage=coverage,
+        gamma_factor=gamma_factor,
+        order=order,
+    )
+    return design_at(session, request, check_speed(speed))
+
+
+__all__ = [
+    "FEEDBACK",
+    "DesignedController",
+    "design_at",
+    "design_controller",
+    "gamma_text",
+    "open_loop_index",
+    "plant_index",
+    "reduction_summary",
+]

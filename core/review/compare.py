@@ -1,0 +1,166 @@
+"""Parameters and results compared: against the reference session and between sessions.
+
+* `parameter_rows` lists every session parameter with its unit and whether it
+  differs from `reference_values` (the bundled Great Belt session: the
+  schema defaults plus the paper's Table I for the bridge);
+* `diff_sessions` gives the parameters that differ between two sessions and
+  their results side by side, with the numeric change;
+* `result_summary` flattens the headline numbers of every stored result
+  (modal frequencies in Hz, critical speeds in m/s, gamma per speed, plant
+  order), which the diff compares.
+
+Pure data: the CLI's ``report`` and ``diff`` commands format what these return.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+from core.session import Session, bundled_path, field_specs, get_path, read_session_data, validate
+
+
+def _flat(data: dict[str, Any]) -> dict[str, Any]:
+    keys = field_specs(Session)
+    return {k: get_path(data, k) for k in keys}
+
+
+def reference_values() -> dict[str, Any]:
+    """What each parameter is 'by default': the bundled Great Belt session.
+
+    Its blocks other than the bridge hold the schema defaults (they are left
+    out of the file), and the bridge block, which has no defaults, holds the
+    paper's Table I.
+    """
+    data, _ = read_session_data(bundled_path("great-belt"))
+    return _flat(validate(data).to_dict())
+
+
+@dataclass(frozen=True)
+class ParameterRow:
+    """One session key: its value, unit, reference value and whether they differ."""
+
+    key: str
+    value: Any
+    unit: str
+    reference: Any
+    differs: bool
+
+
+def parameter_rows(session: Session) -> list[ParameterRow]:
+    """Every parameter with its unit and whether it differs from the reference."""
+    specs = field_specs(Session)
+    values = _flat(session.to_dict())
+    reference = reference_values()
+    rows = []
+    for key, spec in specs.items():
+        if key in ("format", "version", "name"):
+            continue
+        value, ref = _plain(values.get(key)), _plain(reference.get(key))
+        rows.append(ParameterRow(key, value, spec.unit, ref, value != ref))
+    return rows
+
+
+def _plain(value: Any) -> Any:
+    return list(value) if isinstance(value, tuple) else value
+
+
+# --------------------------------------------------------------------------
+# Comparing two sessions
+# --------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class Change:
+    """A key whose value differs between session ``a`` and session ``b``."""
+
+    key: str
+    a: Any
+    b: Any
+    unit: str = ""
+    change: float | None = None  # b - a for numbers
+
+
+@dataclass(frozen=True)
+class SessionDiff:
+    """The parameters and the result headline numbers that differ."""
+
+    parameters: list[Change]
+    results: list[Change]
+
+    @property
+    def empty(self) -> bool:
+        return not self.parameters and not self.results
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "parameters": [c.__dict__ for c in self.parameters],
+            "results": [c.__dict__ for c in self.results],
+            "empty": self.empty,
+        }
+
+
+def _numeric_change(a: Any, b: Any) -> float | None:
+    numbers = (int, float)
+    if isinstance(a, numbers) and isinstance(b, numbers) and not isinstance(a, bool):
+        return float(b) - float(a)
+    return None
+
+
+def diff_sessions(a: Session, b: Session) -> SessionDiff:
+    """Parameters that differ and the results side by side (with the change)."""
+    specs = field_specs(Session)
+    flat_a, flat_b = _flat(a.to_dict()), _flat(b.to_dict())
+    parameters = [
+        Change(
+            key,
+            _plain(flat_a[key]),
+            _plain(flat_b[key]),
+            specs[key].unit,
+            _numeric_change(flat_a[key], flat_b[key]),
+        )
+        for key in specs
+        if key not in ("format", "version") and _plain(flat_a[key]) != _plain(flat_b[key])
+    ]
+    results = []
+    summary_a, summary_b = result_summary(a), result_summary(b)
+    for key in sorted(set(summary_a) | set(summary_b)):
+        va, vb = summary_a.get(key), summary_b.get(key)
+        if va != vb:
+            results.append(Change(key, va, vb, _result_unit(key), _numeric_change(va, vb)))
+    return SessionDiff(parameters, results)
+
+
+def _result_unit(key: str) -> str:
+    if key.endswith("_hz"):
+        return "Hz"
+    if "speed" in key or key.startswith("stability."):
+        return "m/s"
+    return ""
+
+
+def result_summary(session: Session) -> dict[str, Any]:
+    """The headline numbers of every stored result, flat (for diffs and reports)."""
+    out: dict[str, Any] = {}
+    results = session.results
+    modes = (results.get("modes") or {}).get("data")
+    if isinstance(modes, dict):
+        for m in modes.get("modes", [])[:12]:
+            out[f"modes.{m['label'].split()[0]}_hz"] = round(m["frequency_hz"], 6)
+    stability = (results.get("stability") or {}).get("data")
+    if isinstance(stability, dict):
+        counts: dict[str, int] = {}
+        for c in stability.get("critical", []):
+            counts[c["kind"]] = counts.get(c["kind"], 0) + 1
+            out[f"stability.{c['kind']}_{counts[c['kind']]}"] = round(c["speed"], 3)
+    robust = (results.get("robust") or {}).get("data")
+    if isinstance(robust, dict):
+        for u, g in zip(robust.get("speeds", []), robust.get("gamma", []), strict=False):
+            out[f"robust.gamma_at_{u:g}"] = None if g is None else round(g, 4)
+        if "controller_order" in robust:
+            out["robust.controller_order"] = robust["controller_order"]
+    plant = (results.get("plant") or {}).get("data")
+    if isinstance(plant, dict):
+        out["plant.order"] = plant.get("order")
+        out["plant.unstable"] = plant.get("unstable")
+    return out

@@ -1,0 +1,263 @@
+"""The bridge blocks of a session: `Bridge` (spans, sag, mesh, damping) with its
+`Girder`, `Cables` and `Supports`, and the optional explicit 2-DOF `Section`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import ClassVar
+
+from core.errors import Problem
+from core.session.spec import Params, block, format_number, param
+
+#: Standard gravity (m/s^2), used for dead loads and hanger pendulum stiffness.
+GRAVITY = 9.81
+
+
+@dataclass(frozen=True, kw_only=True)
+class Girder(Params):
+    """The stiffening girder (deck), per unit length of bridge."""
+
+    path: ClassVar[str] = "bridge.girder"
+
+    E: float = param(kind="float", unit="Pa", doc="Young's modulus", gt=0)
+    G: float = param(kind="float", unit="Pa", doc="shear modulus", gt=0)
+    I_vertical: float = param(
+        kind="float", unit="m^4", doc="second moment of area for vertical bending", gt=0
+    )
+    I_lateral: float = param(
+        kind="float", unit="m^4", doc="second moment of area for lateral bending", gt=0
+    )
+    J: float = param(kind="float", unit="m^4", doc="St Venant torsion constant", gt=0)
+    mass: float = param(
+        kind="float", unit="kg/m", doc="girder mass per unit length, without cables", gt=0
+    )
+    mass_inertia: float = param(
+        kind="float",
+        unit="kg m^2/m",
+        doc="mass moment of inertia per unit length about the shear centre, cables included",
+        gt=0,
+    )
+    half_chord: float = param(kind="float", unit="m", doc="half the deck width, b = B/2", gt=0)
+
+
+@dataclass(frozen=True, kw_only=True)
+class Cables(Params):
+    """The two main cables (values per cable unless stated)."""
+
+    path: ClassVar[str] = "bridge.cables"
+
+    E: float = param(kind="float", unit="Pa", doc="Young's modulus of the cable", gt=0)
+    area: float = param(kind="float", unit="m^2", doc="steel cross-section of one cable", gt=0)
+    half_spacing: float = param(
+        kind="float", unit="m", doc="half the transverse distance between the two cables", gt=0
+    )
+    diameter: float = param(
+        kind="float",
+        unit="m",
+        doc="cable diameter (recorded for reports; no current model uses it)",
+        gt=0,
+    )
+    mass: float = param(kind="float", unit="kg/m", doc="mass of one cable per unit length", gt=0)
+    horizontal_tension: float | None = param(
+        kind="float",
+        unit="N",
+        doc="dead-load horizontal tension of one cable",
+        gt=0,
+        nullable=True,
+        null_means="from the dead load: H = w L^2 / (8 f) with w the weight per cable",
+    )
+    min_hanger: float = param(
+        kind="float", unit="m", doc="shortest hanger (cable low point above the girder)", ge=0
+    )
+    stretch: str = param(
+        "shared",
+        kind="choice",
+        choices=("shared", "per-span"),
+        doc=(
+            "additional cable tension: one increment over all spans (saddles free) "
+            "or one per span (fixed saddles, rigid towers)"
+        ),
+    )
+    anchor_height: float | None = param(
+        None,
+        kind="float",
+        unit="m",
+        doc="height of the side-span cable anchorages above the girder",
+        ge=0,
+        nullable=True,
+        null_means="equal to min_hanger",
+    )
+
+
+@dataclass(frozen=True, kw_only=True)
+class Supports(Params):
+    """Girder bearings at the towers.
+
+    The anchor piers restrain the girder vertically, laterally and in torsion.
+    At the towers the vertical and torsional restraint comes with the model:
+    the inextensible hangers tie the girder to the cables, which rest on fixed
+    saddles.  A lateral bearing at the towers is optional.
+    """
+
+    path: ClassVar[str] = "bridge.supports"
+
+    tower_lateral: bool = param(True, kind="bool", doc="lateral bearing at the towers")
+
+
+@dataclass(frozen=True, kw_only=True)
+class Bridge(Params):
+    """Geometry, supports and damping of the bridge."""
+
+    path: ClassVar[str] = "bridge"
+
+    spans: tuple[float, ...] = param(
+        kind="floats",
+        unit="m",
+        doc="span lengths: side, main, side (or a single span)",
+        gt=0,
+        lengths=(1, 3),
+    )
+    sag: float = param(kind="float", unit="m", doc="cable sag of the main span", gt=0)
+    element_length: float = param(
+        kind="float", unit="m", doc="target finite-element length (spans are divided evenly)", gt=0
+    )
+    girder: Girder = block(Girder)
+    cables: Cables = block(Cables)
+    supports: Supports = block(Supports)
+    damping_ratio: float = param(
+        0.01,
+        kind="float",
+        doc="Rayleigh damping ratio on the first vertical and first torsional modes",
+        ge=0,
+        lt=1,
+    )
+
+    @property
+    def main_span(self) -> float:
+        return self.spans[len(self.spans) // 2]
+
+    def cross_checks(self) -> list[Problem]:
+        problems = []
+        if self.sag >= self.main_span:
+            problems.append(
+                Problem(
+                    "bridge.sag",
+                    f"must be smaller than the main span ({format_number(self.main_span)} m), "
+                    f"got {format_number(self.sag)}",
+                )
+            )
+        shortest = min(self.spans)
+        if self.element_length > shortest:
+            problems.append(
+                Problem(
+                    "bridge.element_length",
+                    f"must be <= the shortest span ({format_number(shortest)} m), "
+                    f"got {format_number(self.element_length)}",
+                )
+            )
+        elif shortest / self.element_length > 2000:
+            problems.append(
+                Problem(
+                    "bridge.element_length",
+                    f"gives more than 2000 elements in a span; must be >= "
+                    f"{format_number(shortest / 2000)} m, "
+                    f"got {format_number(self.element_length)}",
+                )
+            )
+        if self.cables.half_spacing > 2 * self.girder.half_chord:
+            problems.append(
+                Problem(
+                    "bridge.cables.half_spacing",
+                    "must be <= twice the half chord "
+                    f"({format_number(2 * self.girder.half_chord)} m), "
+                    f"got {format_number(self.cables.half_spacing)}",
+                )
+            )
+        return problems
+
+
+@dataclass(frozen=True, kw_only=True)
+class Section(Params):
+    """An explicit 2-DOF section; a null value is derived from the bridge.
+
+    Derived values: half chord and mass (girder plus both cables) and mass
+    moment of inertia from `bridge`, frequencies from the first symmetric
+    vertical and torsional modes, damping ratios from `bridge.damping_ratio`.
+    """
+
+    path: ClassVar[str] = "section"
+
+    half_chord: float | None = param(
+        None,
+        kind="float",
+        unit="m",
+        doc="half chord b",
+        gt=0,
+        nullable=True,
+        null_means="bridge.girder.half_chord",
+    )
+    mass: float | None = param(
+        None,
+        kind="float",
+        unit="kg/m",
+        doc="mass per unit length",
+        gt=0,
+        nullable=True,
+        null_means="girder plus both cables",
+    )
+    inertia: float | None = param(
+        None,
+        kind="float",
+        unit="kg m^2/m",
+        doc="mass moment of inertia per unit length",
+        gt=0,
+        nullable=True,
+        null_means="bridge.girder.mass_inertia",
+    )
+    f_heave: float | None = param(
+        None,
+        kind="float",
+        unit="Hz",
+        doc="heave natural frequency",
+        gt=0,
+        nullable=True,
+        null_means="first symmetric vertical mode of the bridge",
+    )
+    f_pitch: float | None = param(
+        None,
+        kind="float",
+        unit="Hz",
+        doc="pitch natural frequency",
+        gt=0,
+        nullable=True,
+        null_means="first symmetric torsional mode of the bridge",
+    )
+    zeta_heave: float | None = param(
+        None,
+        kind="float",
+        doc="heave damping ratio",
+        ge=0,
+        lt=1,
+        nullable=True,
+        null_means="bridge.damping_ratio",
+    )
+    zeta_pitch: float | None = param(
+        None,
+        kind="float",
+        doc="pitch damping ratio",
+        ge=0,
+        lt=1,
+        nullable=True,
+        null_means="bridge.damping_ratio",
+    )
+
+
+__all__ = [
+    "GRAVITY",
+    "Bridge",
+    "Cables",
+    "Girder",
+    "Section",
+    "Supports",
+]

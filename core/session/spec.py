@@ -1,0 +1,338 @@
+"""Parameter declarations: `Spec`, the `param` and `block` fields, the `Params` base.
+
+Every session parameter is declared once, as a dataclass field whose metadata
+holds a `Spec` (unit, description, allowed range).  From that one declaration
+come the validation of loaded sessions and of direct construction, the JSON
+Schema (`core.session.schema`), the reference table in `docs/sessions.md`
+(`core.session.reference`), the typing of ``key=value`` overrides and the form
+fields of the app.
+
+Validation reports every problem with its dotted key path and the allowed
+range, e.g. ``bridge.cables.area: must be > 0, got -1``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+from dataclasses import MISSING, dataclass, field
+from typing import Any, ClassVar
+
+from core.errors import InputError, Problem
+
+
+@dataclass(frozen=True)
+class Spec:
+    """What one parameter may hold.
+
+    ``kind`` is one of ``"float"``, ``"int"``, ``"bool"``, ``"choice"``,
+    ``"floats"`` (a list of numbers), ``"str"``.
+    """
+
+    kind: str
+    unit: str = ""
+    doc: str = ""
+    gt: float | None = None
+    ge: float | None = None
+    lt: float | None = None
+    le: float | None = None
+    choices: tuple[str, ...] = ()
+    nullable: bool = False
+    lengths: tuple[int, ...] = ()  # allowed list lengths for "floats"
+    null_means: str = ""
+
+    def range_text(self) -> str:
+        """Human-readable allowed range, e.g. ``> 0`` or ``0 <= x < 1``."""
+        if self.kind == "choice":
+            text = " | ".join(f'"{c}"' for c in self.choices)
+        elif self.kind == "bool":
+            text = "true | false"
+        elif self.kind == "str":
+            text = "text"
+        else:
+            lo = f"> {format_number(self.gt)}" if self.gt is not None else None
+            lo = f">= {format_number(self.ge)}" if self.ge is not None else lo
+            hi = f"< {format_number(self.lt)}" if self.lt is not None else None
+            hi = f"<= {format_number(self.le)}" if self.le is not None else hi
+            parts = [p for p in (lo, hi) if p]
+            text = " and ".join(parts) if parts else "any number"
+            if self.kind == "int":
+                text = f"integer {text}" if parts else "integer"
+            if self.kind == "floats":
+                count = " or ".join(str(n) for n in self.lengths) if self.lengths else "any"
+                text = f"list of {count} numbers, each {text}"
+        if self.nullable:
+            text += " or null"
+        return text
+
+    def check(self, value: Any) -> tuple[Any, str | None]:
+        """Return ``(converted value, None)`` or ``(None, error message)``."""
+        if value is None:
+            if self.nullable:
+                return None, None
+            return None, f"must not be null (allowed: {self.range_text()})"
+        if self.kind == "bool":
+            if isinstance(value, bool):
+                return value, None
+            return None, f"must be true or false, got {show_value(value)}"
+        if self.kind == "choice":
+            if isinstance(value, str) and value in self.choices:
+                return value, None
+            return None, f"must be one of {self.range_text()}, got {show_value(value)}"
+        if self.kind == "str":
+            if isinstance(value, str) and value.strip():
+                return value, None
+            return None, f"must be a non-empty text, got {show_value(value)}"
+        if self.kind == "floats":
+            if not isinstance(value, list | tuple):
+                return None, f"must be a {self.range_text()}, got {show_value(value)}"
+            if self.lengths and len(value) not in self.lengths:
+                return None, f"must be a {self.range_text()}, got {len(value)} numbers"
+            out = []
+            for item in value:
+                number, error = self._number(item)
+                if error:
+                    return None, f"must be a {self.range_text()}, got {show_value(item)}"
+                out.append(number)
+            return tuple(out), None
+        return self._number(value)
+
+    def _number(self, value: Any) -> tuple[Any, str | None]:
+        integer = self.kind == "int"
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            want = "an integer" if integer else "a number"
+            return None, f"must be {want} ({self.range_text()}), got {show_value(value)}"
+        if integer and isinstance(value, float):
+            if not value.is_integer():
+                return None, f"must be an integer ({self.range_text()}), got {show_value(value)}"
+            value = int(value)
+        if not integer:
+            value = float(value)
+            if not math.isfinite(value):
+                return None, f"must be a finite number ({self.range_text()}), got {value}"
+        bad = (
+            (self.gt is not None and not value > self.gt)
+            or (self.ge is not None and not value >= self.ge)
+            or (self.lt is not None and not value < self.lt)
+            or (self.le is not None and not value <= self.le)
+        )
+        if bad:
+            return None, f"must be {self.range_text()}, got {format_number(value)}"
+        return value, None
+
+    def parse_text(self, text: str) -> Any:
+        """Turn command-line text into a JSON-like value of this kind.
+
+        The result is validated afterwards by `check`; this step only decides
+        the type, so ``"-1"`` becomes ``-1.0`` and is then rejected by range.
+        """
+        stripped = text.strip()
+        if self.nullable and stripped.lower() in ("null", "none", ""):
+            return None
+        if self.kind in ("float", "int"):
+            try:
+                return json.loads(stripped) if self.kind == "int" else float(stripped)
+            except ValueError:
+                return stripped  # check() reports the wrong type with the key
+        if self.kind == "bool":
+            lowered = stripped.lower()
+            if lowered in ("true", "yes", "on", "1"):
+                return True
+            if lowered in ("false", "no", "off", "0"):
+                return False
+            return stripped
+        if self.kind == "floats":
+            if stripped.startswith("["):
+                try:
+                    return json.loads(stripped)
+                except ValueError:
+                    return stripped
+            items = [s for s in stripped.split(",") if s.strip()]
+            try:
+                return [float(s) for s in items]
+            except ValueError:
+                return stripped
+        return stripped
+
+
+def format_number(value: float | int | None) -> str:
+    """A limit or value as shown in messages: ``1`` for ``1.0``, else ``%g``."""
+    if value is None:
+        return ""
+    if isinstance(value, float) and value.is_integer() and abs(value) < 1e15:
+        return str(int(value))
+    return f"{value:g}"
+
+
+def show_value(value: Any) -> str:
+    """A raw value as shown in messages: JSON, cut to 60 characters."""
+    try:
+        text = json.dumps(value)
+    except (TypeError, ValueError):
+        text = repr(value)
+    return text if len(text) < 60 else text[:57] + "..."
+
+
+def param(default: Any = MISSING, **spec: Any) -> Any:
+    """A dataclass field carrying its `Spec` in the metadata."""
+    if isinstance(default, list):
+        default = tuple(default)
+    return field(default=default, metadata={"spec": Spec(**spec)})
+
+
+def _has_default(f: dataclasses.Field) -> bool:
+    return f.default is not MISSING or f.default_factory is not MISSING
+
+
+def block(cls: type, *, optional: bool = False) -> Any:
+    """A nested parameter block; required unless it has all defaults."""
+    if optional:
+        return field(default=None, metadata={"block": cls, "optional": True})
+    if all(_has_default(f) for f in dataclasses.fields(cls)):
+        return field(default_factory=cls, metadata={"block": cls})
+    return field(metadata={"block": cls})
+
+
+# --------------------------------------------------------------------------
+# Generic validation over the declared fields
+# --------------------------------------------------------------------------
+
+
+class Params:
+    """Base of every parameter block: validates itself on construction."""
+
+    path: ClassVar[str] = ""
+
+    def __post_init__(self) -> None:
+        problems: list[Problem] = []
+        for f in dataclasses.fields(self):  # type: ignore[arg-type]
+            spec = f.metadata.get("spec")
+            if spec is None:
+                continue
+            value, error = spec.check(getattr(self, f.name))
+            if error:
+                problems.append(Problem(join_key(self.path, f.name), error))
+            else:
+                object.__setattr__(self, f.name, value)
+        if not problems:
+            problems = self.cross_checks()
+        if problems:
+            raise InputError(problems)
+
+    def cross_checks(self) -> list[Problem]:
+        """Checks that involve several fields of this block (override)."""
+        return []
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain JSON-ready dictionary (tuples become lists)."""
+        out: dict[str, Any] = {}
+        for f in dataclasses.fields(self):  # type: ignore[arg-type]
+            value = getattr(self, f.name)
+            if isinstance(value, Params):
+                value = value.to_dict()
+            elif isinstance(value, tuple):
+                value = list(value)
+            out[f.name] = value
+        return out
+
+    @classmethod
+    def from_dict(cls, data: Any, problems: list[Problem]) -> Any:
+        """Build the block from plain data, appending every problem found.
+
+        Returns the block, or ``None`` when any problem was found in it.
+        """
+        if not isinstance(data, dict):
+            problems.append(Problem(cls.path, f"must be an object, got {show_value(data)}"))
+            return None
+        before = len(problems)
+        names = {f.name for f in dataclasses.fields(cls)}  # type: ignore[arg-type]
+        for key in data:
+            if key not in names:
+                problems.append(
+                    Problem(
+                        join_key(cls.path, str(key)),
+                        f"unknown key (allowed: {', '.join(sorted(names))})",
+                    )
+                )
+        values: dict[str, Any] = {}
+        for f in dataclasses.fields(cls):  # type: ignore[arg-type]
+            path = join_key(cls.path, f.name)
+            spec: Spec | None = f.metadata.get("spec")
+            sub: type[Params] | None = f.metadata.get("block")
+            if f.name not in data:
+                if f.default is MISSING and f.default_factory is MISSING:
+                    what = spec.range_text() if spec else "object"
+                    unit = f", {spec.unit}" if spec and spec.unit else ""
+                    problems.append(Problem(path, f"missing (required: {what}{unit})"))
+                continue
+            raw = data[f.name]
+            if sub is not None:
+                if raw is None and f.metadata.get("optional"):
+                    values[f.name] = None
+                    continue
+                raw = sub.coerce(raw)
+                built = sub.from_dict(raw, problems)
+                if built is not None:
+                    values[f.name] = built
+                continue
+            if spec is None:  # free-form block (stored results)
+                values[f.name] = raw
+                continue
+            value, error = spec.check(raw)
+            if error:
+                problems.append(Problem(path, error))
+            else:
+                values[f.name] = value
+        if len(problems) > before:
+            return None
+        try:
+            return cls(**values)
+        except InputError as exc:
+            problems.extend(exc.problems)
+            return None
+
+    @classmethod
+    def coerce(cls, raw: Any) -> Any:
+        """Hook for blocks that accept a shorthand (e.g. ``"0:100:1"``)."""
+        return raw
+
+
+def join_key(prefix: str, name: str) -> str:
+    """The dotted key of field ``name`` in the block at ``prefix``."""
+    return f"{prefix}.{name}" if prefix else name
+
+
+def field_specs(cls: type[Params]) -> dict[str, Spec]:
+    """Every leaf parameter below `cls`, keyed by its dotted path."""
+    out: dict[str, Spec] = {}
+    for f in dataclasses.fields(cls):  # type: ignore[arg-type]
+        if "spec" in f.metadata:
+            out[join_key(cls.path, f.name)] = f.metadata["spec"]
+        elif "block" in f.metadata:
+            out.update(field_specs(f.metadata["block"]))
+    return out
+
+
+def field_default(cls: type[Params], name: str) -> Any:
+    """The JSON-ready default of field ``name`` of `cls` (``MISSING`` if required)."""
+    f = next(f for f in dataclasses.fields(cls) if f.name == name)  # type: ignore[arg-type]
+    if f.default is not MISSING:
+        return list(f.default) if isinstance(f.default, tuple) else f.default
+    if f.default_factory is not MISSING:
+        value = f.default_factory()
+        return value.to_dict() if isinstance(value, Params) else value
+    return MISSING
+
+
+__all__ = [
+    "Params",
+    "Spec",
+    "block",
+    "field_default",
+    "field_specs",
+    "format_number",
+    "join_key",
+    "param",
+    "show_value",
+]

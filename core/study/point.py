@@ -1,0 +1,249 @@
+"""One study point: the open-loop stability and the robust design of one session.
+
+`run_point` is what a Dask worker runs: a pure function of plain data (the
+session dictionary and the study settings) returning one record (a plain
+dictionary, the line the results file stores).  It is top-level in this
+module so that workers import it by name, ``core.study.point.run_point``.
+"""
+
+from __future__ import annotations
+
+import os
+import socket
+import threading
+import time
+import traceback
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+from core.errors import Cancelled, InputError, NumericalError
+from core.jsonsafe import finite_or_none
+from core.session import Session, validate
+from core.study.blas import blas_threads, current_blas_threads
+from core.study.provenance import engine_version, point_fingerprint, raw_fingerprint
+from core.study.settings import design_problems, normalize_settings, resolve_settings
+
+#: Failure kinds of a record: ``input`` and ``numerical`` come from the point
+#: itself (the same parameters fail again), ``error`` is an unexpected
+#: exception, ``worker`` is the infrastructure (a worker died, the scheduler
+#: cancelled or lost the task).  `RETRY_KINDS` are run again by a resume.
+FAILURE_KINDS = ("input", "numerical", "error", "worker")
+RETRY_KINDS = ("worker",)
+
+
+def target_speed(
+    speeds: Sequence[float], gamma: Sequence[float | None], target: float
+) -> tuple[float | None, str, str]:
+    """Highest wind speed up to which ``gamma <= target``: ``(speed, kind, note)``.
+
+    The layout rule of `core.control.limit_speed` (read upward from the lowest
+    speed; the last speed before gamma first exceeds the target or has no
+    stabilising controller; a crossing to a finite gamma is interpolated
+    linearly).  ``kind``: ``"interpolated"``, ``"last-speed"`` (the next speed
+    has no stabilising controller), ``"whole-range"`` (met at every speed:
+    the true limit is at least the last speed) or ``"none"`` (speed ``None``:
+    the lowest speed already fails).
+    """
+    from core.control import limit_speed
+
+    pairs = sorted(zip(speeds, gamma, strict=True), key=lambda p: p[0])
+    if not pairs:
+        return None, "none", "no speeds"
+    return limit_speed([p[0] for p in pairs], [finite_or_none(p[1]) for p in pairs], float(target))
+
+
+def blank_record(params: Mapping[str, Any] | None) -> dict[str, Any]:
+    """A record of ``params`` with every field empty, ``"failed"`` until filled in."""
+    return {
+        "fingerprint": None,
+        "params": dict(params or {}),
+        "status": "failed",
+        "error": None,
+        "error_kind": None,
+        "flutter": None,
+        "divergence": None,
+        "speeds": [],
+        "gamma": [],
+        "gamma_min": [],
+        "target_gamma": None,
+        "target_speed": None,
+        "target_kind": None,
+        "target_note": None,
+        "settings": None,
+        "timings": {},
+        "worker": f"{socket.gethostname()}:{os.getpid()}",
+        "blas_threads": None,
+        "engine": engine_version(),
+    }
+
+
+def error_text(exc: BaseException) -> str:
+    """The message of an engine error; other exceptions with their type."""
+    text = str(exc).strip()
+    if isinstance(exc, InputError | NumericalError) and text:
+        return text
+    return f"{type(exc).__name__}: {text}" if text else type(exc).__name__
+
+
+def failure_kind(exc: BaseException) -> str:
+    """The `FAILURE_KINDS` entry of an exception raised by a point."""
+    if isinstance(exc, InputError):
+        return "input"
+    if isinstance(exc, NumericalError):
+        return "numerical"
+    return "error"
+
+
+def run_point(
+    data: Mapping[str, Any],
+    settings: Mapping[str, Any] | None = None,
+    *,
+    params: Mapping[str, Any] | None = None,
+    cancel: threading.Event | None = None,
+) -> dict[str, Any]:
+    """Run one grid point: open-loop stability and robust design of a session.
+
+    A pure function of plain data, safe to ship to a Dask worker: it
+    validates ``data``, limits BLAS to one thread (`blas_threads`), runs
+    `core.stability.run_stability` (``settings["model"]``, default the bridge
+    ``"fe"``; ``cross_check=False``) over ``stability_speeds`` (default
+    ``analysis.speeds``) for the first flutter and divergence speeds, and
+    `core.control.robust_sweep` (``design``, ``speeds``, ``gamma_factor``,
+    ``order``; defaults from ``control``) for the robustness index against the
+    wind speed, and reads `target_speed` at ``target_gamma``.
+
+    Parameters
+    ----------
+    data
+        The session as plain data.
+    settings
+        Study settings (`normalize_settings`); ``None`` for the session's own.
+    params
+        The varied keys of this point, echoed in the record.
+    cancel
+        Passed to the computations (in-process runs only); when set, the
+        `Cancelled` exception propagates instead of a record.
+
+    Returns
+    -------
+    dict
+        ``fingerprint`` (`point_fingerprint`), ``params``, ``status`` (``"ok"``
+        or ``"failed"``), ``error`` (text or ``None``), ``error_kind`` (one of
+        `FAILURE_KINDS` or ``None``), ``flutter``, ``divergence`` (m/s or
+        ``None``: none found in the sweep), ``speeds`` (m/s), ``gamma`` (the
+        implemented controller's index per speed, ``None``: no stabilising
+        controller), ``gamma_min``, ``target_gamma``, ``target_speed`` (m/s or
+        ``None``), ``target_kind``, ``target_note``, ``settings`` (resolved),
+        ``timings`` (s), ``worker`` (host:pid), ``blas_threads``, ``engine``.
+        Every exception but `Cancelled` becomes a failed record; a stage that
+        fails does not stop the other (the stability values survive a failed
+        design).
+    """
+    clock = time.perf_counter()
+    record = blank_record(params)
+    errors: list[tuple[str, BaseException]] = []
+    with blas_threads(1):
+        try:
+            session = validate(data)
+            resolved = resolve_settings(session, normalize_settings(settings))
+            record["fingerprint"] = point_fingerprint(session, resolved)
+            record["settings"] = {k: v for k, v in resolved.items() if "speeds" not in k}
+            sweep = resolved["stability_speeds"]
+            record["settings"]["stability_speeds"] = {
+                "start": sweep[0],
+                "stop": sweep[-1],
+                "count": len(sweep),
+            }
+            record["target_gamma"] = resolved["target_gamma"]
+            problems = design_problems(session, resolved)
+        except Cancelled:
+            raise
+        except Exception as exc:
+            record["fingerprint"] = record["fingerprint"] or raw_fingerprint(data, settings)
+            errors.append(("", exc))
+            session = None
+        if session is not None:
+            stage = time.perf_counter()
+            try:
+                _stability(record, session, resolved, cancel)
+            except Cancelled:
+                raise
+            except Exception as exc:
+                errors.append(("stability", exc))
+            record["timings"]["stability_s"] = round(time.perf_counter() - stage, 4)
+            stage = time.perf_counter()
+            try:
+                if problems:
+                    raise InputError(problems)
+                _robust(record, session, resolved, cancel)
+            except Cancelled:
+                raise
+            except Exception as exc:
+                errors.append(("design", exc))
+            record["timings"]["design_s"] = round(time.perf_counter() - stage, 4)
+        record["blas_threads"] = current_blas_threads()
+    if errors:
+        record["status"] = "failed"
+        record["error_kind"] = failure_kind(errors[0][1])
+        record["error"] = "; ".join(
+            f"{stage}: {error_text(exc)}" if stage else error_text(exc) for stage, exc in errors
+        )
+        unexpected = [exc for _, exc in errors if failure_kind(exc) == "error"]
+        if unexpected:
+            trace = "".join(traceback.format_exception(unexpected[0]))
+            record["traceback"] = trace[-2000:]
+    else:
+        record["status"] = "ok"
+    record["timings"]["total_s"] = round(time.perf_counter() - clock, 4)
+    return record
+
+
+def _stability(
+    record: dict[str, Any],
+    session: Session,
+    resolved: Mapping[str, Any],
+    cancel: threading.Event | None,
+) -> None:
+    from core.stability import run_stability
+
+    result = run_stability(
+        session,
+        model=resolved["model"],
+        speeds=resolved["stability_speeds"],
+        cancel=cancel,
+        cross_check=False,
+    )
+    for kind in ("flutter", "divergence"):
+        critical = result.first(kind)
+        record[kind] = None if critical is None else finite_or_none(critical.speed)
+
+
+def _robust(
+    record: dict[str, Any],
+    session: Session,
+    resolved: Mapping[str, Any],
+    cancel: threading.Event | None,
+) -> None:
+    from core.control import robust_sweep
+
+    result = robust_sweep(
+        session,
+        design=resolved["design"],
+        speeds=resolved["speeds"],
+        gamma_factor=resolved["gamma_factor"],
+        order=resolved["order"],  # None here: control.order is null too, no reduction
+        cancel=cancel,
+    )
+    speeds = [float(u) for u in result.speeds]
+    gamma = [finite_or_none(g) for g in result.effective_gamma]
+    record["speeds"] = speeds
+    record["gamma"] = gamma
+    record["gamma_min"] = [finite_or_none(g) for g in result.gamma_min]
+    limit, kind, note = target_speed(speeds, gamma, resolved["target_gamma"])
+    record["target_speed"] = limit
+    record["target_kind"] = kind
+    record["target_note"] = note
+    if gamma and all(g is None for g in gamma):
+        raise NumericalError(
+            f"no stabilising controller at any speed ({speeds[0]:g}-{speeds[-1]:g} m/s)"
+        )
