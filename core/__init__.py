@@ -1,23 +1,77 @@
 """flaptui's engine: structure, aerodynamics, stability and control (no terminal code).
 
-The names a script needs most are importable from here::
+The engine is a stack of stages; each imports only from the ones below it
+(an import-linter *layers* contract in ``pyproject.toml`` enforces this):
+
+=================  ==========================================================
+stage              what it holds
+=================  ==========================================================
+`core.jobs`        one function per user action with a typed request; the CLI
+                   and the app call these and nothing else (`run_job`, `JOBS`)
+`core.review`      provenance records of stored results, their status, diffs
+`core.study`       design-space studies: a grid of variants on Dask workers
+`core.simulation`  open- and closed-loop time response from an initial twist
+`core.control`     Glover-McFarlane synthesis, robustness index, controller
+                   reduction, designs over wind speed, the flap-layout study
+`core.plant`       control plants: the deck with flap inputs, proper form
+`core.stability`   eigenvalue tracking over wind speed, critical speeds, p-k
+`core.aero`        Theodorsen's function, flap loads, flutter derivatives and
+                   the aeroelastic state-space model
+`core.structure`   the Abdel-Ghaffar finite-element bridge and its modes
+`core.session`     the declared parameters, session files, validation
+base               `core.errors`, `core.progress`, `core.jsonsafe`,
+                   `core.version`
+=================  ==========================================================
+
+Units, signs and the feedback convention are in ``docs/conventions.md``.
+
+The names a script needs most are importable from here; they are loaded on
+first use (PEP 562), so ``import core`` costs nothing until then::
 
     import core
     core.circulation(0.2, "quartic")          # C(k) at i k, any approximation
     core.section_loads(0.2, half_chord=15.5, rho=1.225, speed=60.0, trail_hinge=0.8)
     controller, gamma, gamma_min = core.ncfsyn(plant, factor=1.1)
+    session, _ = core.load_session("great-belt")
+    result = core.run_job("stability", session)
 """
 
-__version__ = "0.1.0"
+from __future__ import annotations
 
-from core.aero import circulation, section_loads, theodorsen
-from core.control import ncfsyn, robustness_index
+import importlib
+from typing import Any
 
-__all__ = [
-    "__version__",
-    "circulation",
-    "ncfsyn",
-    "robustness_index",
-    "section_loads",
-    "theodorsen",
-]
+from core.version import __version__
+
+#: Public name -> the package that defines it.
+_EXPORTS = {
+    "circulation": "core.aero",
+    "theodorsen": "core.aero",
+    "section_loads": "core.aero",
+    "ncfsyn": "core.control",
+    "robustness_index": "core.control",
+    "load_session": "core.session",
+    "validate": "core.session",
+    "run_job": "core.jobs",
+    "JOBS": "core.jobs",
+    "run_modes": "core.structure",
+    "run_stability": "core.stability",
+    "build_plant": "core.plant",
+    "robust_sweep": "core.control",
+    "simulate": "core.simulation",
+}
+
+__all__ = ["__version__", *sorted(_EXPORTS)]
+
+
+def __getattr__(name: str) -> Any:
+    package = _EXPORTS.get(name)
+    if package is None:
+        raise AttributeError(f"module 'core' has no attribute {name!r}")
+    value = getattr(importlib.import_module(package), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(_EXPORTS))

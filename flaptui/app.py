@@ -1,8 +1,8 @@
 """The Textual design assistant.
 
 The app edits a session's raw data in forms generated from the parameter
-declarations (`core.session.params`), validates it as you type, runs the engine's
-action functions (`core.jobs.actions`) in background threads, and draws their
+declarations (`core.session`), validates it as you type, runs the engine's
+jobs (`core.jobs.run_job`, as the CLI does) in background threads, and draws their
 results with the plotting layer shared with the CLI (`flaptui.plots`).  It
 holds no numerics of its own.
 
@@ -45,10 +45,9 @@ from textual.widgets import (
 )
 from textual_plotext import PlotextPlot
 
-from core.control import robust_sweep
 from core.errors import Cancelled, InputError, NumericalError
-from core.jobs import run_controller_map, run_layout, run_simulations
-from core.plant import run_plant
+from core.jobs import JOBS as REGISTRY
+from core.jobs import Request, StudyRequest, run_job
 from core.review import result_record
 from core.session import (
     Session,
@@ -65,8 +64,6 @@ from core.session import (
     validate,
     write_atomic,
 )
-from core.stability import run_stability
-from core.structure import run_modes
 from flaptui import plots
 
 #: Form tabs: title and the key prefixes they hold.
@@ -82,25 +79,20 @@ FORM_GROUPS = [
     ("Simulation", "simulation", ()),
 ]
 
-JOBS = {
-    "modes": "modal analysis",
-    "stability": "stability analysis",
-    "plant": "control plant",
-    "robust": "robust design",
-    "controller": "controller map",
-    "layout": "flap-layout study",
-    "simulation": "time simulation",
-    "study": "design study",
+#: The jobs the app runs, by name, with the words it shows (from the engine's registry).
+JOBS = {name: job.title for name, job in REGISTRY.items() if job.stored}
+
+#: Function keys of the jobs that have one (shown in the palette).
+KEYS = {
+    "modes": " (F5)",
+    "stability": " (F6)",
+    "plant": " (F7)",
+    "robust": " (F9)",
+    "simulation": " (F10)",
 }
 
-
-#: The control-side jobs and the action each runs (all take progress and cancel).
-CONTROL_JOBS = {
-    "robust": robust_sweep,
-    "controller": lambda session, progress=None, cancel=None: run_controller_map(session),
-    "layout": run_layout,
-    "simulation": run_simulations,
-}
+#: The jobs whose results are shown on the Control tab.
+CONTROL_JOBS = ("robust", "controller", "layout", "simulation")
 
 
 def state_file() -> Path:
@@ -217,17 +209,6 @@ class ParamField(Vertical):
         return Input(
             value=value_text(self.value), placeholder=hint, compact=True, classes="field-editor"
         )
-
-    def set_value(self, value: Any) -> None:
-        """Show a new value without treating it as an edit."""
-        self.value = value
-        with self.prevent(Input.Changed, Select.Changed, Checkbox.Changed):
-            if self.spec.kind == "choice":
-                self.query_one(Select).value = value
-            elif self.spec.kind == "bool":
-                self.query_one(Checkbox).value = bool(value)
-            else:
-                self.query_one(Input).value = value_text(value)
 
     def show_error(self, message: str) -> None:
         self.set_class(bool(message), "-invalid")
@@ -360,14 +341,11 @@ class FlaptuiCommands(Provider):
     """Every app action under a name that starts with its verb."""
 
     COMMANDS = [
-        ("Run modal analysis", "run_modes", "Natural modes of the bridge (F5)"),
-        ("Run stability analysis", "run_stability", "Flutter and divergence (F6)"),
-        ("Build control plant", "run_plant", "Flap plant at control.plant_speed (F7)"),
-        ("Run robust design", "run_robust", "Glover-McFarlane over control.speeds (F9)"),
-        ("Run controller map", "run_controller", "Controller at control.plant_speed"),
-        ("Run flap-layout study", "run_layout", "Gamma for control.layout_counts"),
-        ("Run time simulation", "run_simulation", "Open and closed loop (F10)"),
-        ("Run design study", "run_study", "The grid of the Study tab on Dask workers"),
+        *(
+            (job.label, f"run_{name}", job.summary + KEYS.get(name, ""))
+            for name, job in REGISTRY.items()
+            if job.stored
+        ),
         ("Open study point as session", "open_study_point", "The highlighted study row"),
         ("Cancel analysis", "cancel", "Stop the running analysis (F8)"),
         ("Save session", "save", "Write the session atomically (ctrl+s)"),
@@ -691,27 +669,21 @@ class FlaptuiApp(App):
     def action_run_study(self) -> None:
         self.start("study")
 
-    def study_request(self) -> tuple[list[str], dict, int]:
-        """Variations (Study tab), settings (Control form) and worker count."""
+    def study_request(self) -> StudyRequest:
+        """The Study tab's variations and workers; every setting else from the session.
+
+        The same request as ``flaptui study SESSION --vary ...``: design,
+        design speeds and target come from each point's own session.
+        """
         text = self.base.query_one("#study-vary", Input).value
-        varies = [v.strip() for v in text.split(";") if v.strip()]
-        control = self.data.get("control") or {}
-        settings = {
-            "design": control.get("design", "fe"),
-            "target_gamma": control.get("target_gamma"),
-        }
-        speeds = control.get("speeds")
-        if isinstance(speeds, dict):
-            settings["speeds"] = [
-                speeds.get("start", 50),
-                speeds.get("stop", 80),
-                speeds.get("step", 2),
-            ]
-        try:
-            workers = max(1, int(self.base.query_one("#study-workers", Input).value))
-        except ValueError:
-            workers = 1
-        return varies, {k: v for k, v in settings.items() if v is not None}, workers
+        varies = tuple(v.strip() for v in text.split(";") if v.strip())
+        workers = self.base.query_one("#study-workers", Input).value.strip()
+        return StudyRequest(
+            varies=varies,
+            out_path=str(self.study_file()),
+            workers=workers or None,
+            threads=True,
+        )
 
     def study_file(self) -> Path:
         from core.study import default_results_path
@@ -729,7 +701,7 @@ class FlaptuiApp(App):
     def open_study_point(self, row: int) -> None:
         from core.study import expand_grid
 
-        varies, _, _ = self.study_request()
+        varies = self.study_request().varies
         try:
             points = expand_grid(self.data, varies)
         except InputError as exc:
@@ -777,17 +749,14 @@ class FlaptuiApp(App):
             self.post_message(JobProgress(job, done, total, text))
 
         started = time.monotonic()
+        request: Request | None = None
         try:
-            if job == "modes":
-                result = run_modes(session)
-            elif job == "plant":
-                result = run_plant(session)
-            elif job == "study":
-                result = self.run_study_job(session, progress, cancel)
-            elif job in CONTROL_JOBS:
-                result = CONTROL_JOBS[job](session, progress=progress, cancel=cancel)
-            else:
-                result = run_stability(session, progress=progress, cancel=cancel)
+            if job == "study":
+                request = self.call_from_thread(self.study_request)
+                progress = self.study_progress(session, request, progress)
+            result = run_job(job, session, request, progress=progress, cancel=cancel)
+            if getattr(result, "cancelled", False):
+                raise Cancelled("study cancelled")
         except Cancelled:
             self.post_message(JobFailed(job, "cancelled", cancelled=True))
             return
@@ -800,46 +769,21 @@ class FlaptuiApp(App):
         record = result_record(session, job, result.to_dict(), time.monotonic() - started)
         self.post_message(JobDone(job, record))
 
-    def run_study_job(self, session: Session, progress, cancel: threading.Event):
-        """The study engine on local Dask workers; points reach the table as they finish."""
-        from core.study import load_study, run_study
+    def study_progress(self, session: Session, request: StudyRequest, progress):
+        """Progress that also shows the finished points in the table as they arrive."""
+        from core.study import load_study
 
-        varies, settings, workers = self.call_from_thread(self.study_request)
-        out_path = self.study_file()
         base = session.to_dict()
 
-        def study_progress(done: int, running: int, failed: int, total: int) -> None:
-            progress(done, total, f"{done}/{total} points, {running} running, {failed} failed")
+        def study_progress(done: int, total: int, text: str) -> None:
+            progress(done, total, text)
             try:
-                partial = load_study(base, varies, settings, out_path=out_path).to_dict()
+                partial = load_study(base, request.varies, {}, out_path=request.out_path)
             except (InputError, OSError):
                 return
-            self.post_message(StudyUpdate(partial))
+            self.post_message(StudyUpdate(partial.to_dict()))
 
-        # The app cannot fork worker processes (its captured stdout has no file
-        # descriptor), so it runs the same engine call on an in-process cluster
-        # of thread workers (LAPACK releases the GIL); the CLI uses processes.
-        from distributed import Client
-
-        from core.study import local_cluster
-
-        cluster = local_cluster(workers, processes=False)
-        try:
-            with Client(cluster) as client:
-                result = run_study(
-                    base,
-                    varies,
-                    settings,
-                    out_path=out_path,
-                    client=client,
-                    progress=study_progress,
-                    cancel=cancel,
-                )
-        finally:
-            cluster.close()
-        if result.cancelled:
-            raise Cancelled("study cancelled")
-        return result
+        return study_progress
 
     def action_cancel(self) -> None:
         if self.job is None:

@@ -1,14 +1,16 @@
-"""The `flaptui` command line: thin typer wrappers over `core.jobs.actions`.
+"""The `flaptui` command line: thin typer wrappers over the job layer (`core.jobs`).
 
 Each command loads the session (path or bundled name, with ``--set``
-overrides), calls one action function, and prints a rich table and plotext
-figures, or only JSON with ``--json``.  Invalid input exits with code 2 and a
-message naming the key; a numerical failure exits with code 1 and says what
-failed.
+overrides), builds the job's request from its options, runs it with
+`core.jobs.run_job` (the same call the app makes), and prints a rich table
+and plotext figures, or only JSON with ``--json``.  Invalid input exits with
+code 2 and a message naming the flag and the session key it sets; a
+numerical failure exits with code 1 and says what failed.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import os
 import shutil
@@ -19,12 +21,23 @@ from typing import Annotated, Any, TypeVar
 import typer
 from rich.console import Console
 from rich.table import Table
+from rich.text import Text
 
-from core.errors import Cancelled, InputError, NumericalError
-from core.plant import run_plant
-from core.session import Session, json_schema, load_session, parse_speed_range
-from core.stability import StabilityResult, run_stability
-from core.structure import ModesResult, run_modes
+from core.errors import Cancelled, InputError, NumericalError, Problem
+from core.jobs import (
+    ControllerRequest,
+    LayoutRequest,
+    ModesRequest,
+    PlantRequest,
+    ReportRequest,
+    Request,
+    RobustRequest,
+    SimulationRequest,
+    StabilityRequest,
+    StudyRequest,
+    run_job,
+)
+from core.session import Session, json_schema, load_session
 from flaptui import plots
 
 app = typer.Typer(
@@ -53,16 +66,45 @@ PlotOpt = Annotated[bool, typer.Option("--plot/--no-plot", help="Draw terminal p
 
 
 def fail(message: str, code: int) -> typer.Exit:
-    err.print(f"[bold red]error:[/] {message}", highlight=False, soft_wrap=True)
+    # User text is printed as it is: rich would read "[...]" in it as markup.
+    err.print(Text.assemble(("error:", "bold red"), " ", message), highlight=False, soft_wrap=True)
     return typer.Exit(code)
 
 
-def guarded(work: Callable[[], T]) -> T:
-    """Run `work`, turning engine errors into messages and exit codes."""
+#: Request fields whose flag is not ``--field-name``.
+FLAG_NAMES = {
+    "theory": "--aero",
+    "out_path": "--out",
+    "export_dir": "--export",
+    "varies": "--vary",
+}
+
+
+def flag(field: str) -> str:
+    return FLAG_NAMES.get(field, "--" + field.replace("_", "-"))
+
+
+def flag_problem(problem: Problem, request: type[Request] | None) -> str:
+    """A problem in the words of this command: the flag, then the session key it set."""
+    if request is not None:
+        if problem.path in {f.name for f in dataclasses.fields(request)}:
+            return f"{flag(problem.path)}: {problem.message}"
+        field = request.field_of_key(problem.path)
+        if field is not None:
+            return f"{flag(field)} ({problem.path}): {problem.message}"
+    return str(problem)
+
+
+def guarded(work: Callable[[], T], request: type[Request] | None = None) -> T:
+    """Run `work`, turning engine errors into messages and exit codes.
+
+    Problems with a session key or a request field set by one of the
+    command's flags are reported under that flag.
+    """
     try:
         return work()
     except InputError as exc:
-        raise fail(str(exc), 2) from None
+        raise fail("\n".join(flag_problem(p, request) for p in exc.problems), 2) from None
     except NumericalError as exc:
         raise fail(f"numerical failure: {exc}", 1) from None
     except Cancelled:
@@ -84,6 +126,16 @@ def print_json(data: Any) -> None:
     sys.stdout.write(json.dumps(data, indent=2, allow_nan=False) + "\n")
 
 
+def run(name: str, params: Session, request: Request, *, bar: bool = True) -> Any:
+    """Run a job of the registry with a progress bar; errors become exit codes."""
+    if not bar:
+        return guarded(lambda: run_job(name, params, request), type(request))
+    return guarded(
+        lambda: with_progress(lambda p: run_job(name, params, request, progress=p)),
+        type(request),
+    )
+
+
 @app.command()
 def modes(
     session: SessionArg,
@@ -96,7 +148,7 @@ def modes(
 ) -> None:
     """Natural modes of the bridge: frequency, period, kind and symmetry."""
     params = open_session(session, set_)
-    result = guarded(lambda: run_modes(params, count))
+    result = run("modes", params, ModesRequest(count=count), bar=False)
     if json_out:
         print_json(result.to_dict())
         return
@@ -112,7 +164,7 @@ def rich_table(title: str, columns: tuple[str, ...], rows: list[tuple[str, ...]]
     return table
 
 
-def show_modes(params: Session, result: ModesResult, plot: bool) -> None:
+def show_modes(params: Session, result: Any, plot: bool) -> None:
     table = rich_table(
         f"{params.name}: natural modes ({result.dof} structural DOF)",
         plots.MODE_COLUMNS,
@@ -160,18 +212,9 @@ def stability(
     set_: SetOpt = None,
 ) -> None:
     """Flutter and divergence speeds, root locus, frequency and damping against wind speed."""
-    overrides = list(set_ or [])
-    if model is not None:
-        overrides.append(f"analysis.model={model}")
-    if aero is not None:
-        overrides.append(f"aero.theory={aero}")
-    if speeds is not None:
-        parsed = parse_speed_range(speeds)
-        if not isinstance(parsed, dict):
-            raise fail(f"--speeds: expected start:stop:step, got {speeds!r}", 2)
-        overrides.append(f"analysis.speeds={speeds}")
-    params = open_session(session, overrides)
-    result = guarded(lambda: with_progress(lambda p: run_stability(params, progress=p)))
+    params = open_session(session, set_)
+    request = StabilityRequest(model=model, theory=aero, speeds=speeds)
+    result = run("stability", params, request)
     if csv:
         guarded(lambda: write_branches_csv(result, csv))
     if json_out:
@@ -194,7 +237,7 @@ def with_progress(work: Callable[[Callable[[int, int, str], None]], T]) -> T:
         return work(progress)
 
 
-def write_branches_csv(result: StabilityResult, path: str) -> None:
+def write_branches_csv(result: Any, path: str) -> None:
     from core.session import write_atomic
 
     lines = ["branch,speed_m_s,frequency_hz,damping_ratio,real,imag"]
@@ -206,7 +249,7 @@ def write_branches_csv(result: StabilityResult, path: str) -> None:
     write_atomic(path, "\n".join(lines) + "\n")
 
 
-def show_stability(params: Session, result: StabilityResult, plot: bool) -> None:
+def show_stability(params: Session, result: Any, plot: bool) -> None:
     table = rich_table(
         f"{params.name}: critical speeds ({result.model}, {result.aero['theory']}, "
         f"{result.states} states)",
@@ -238,8 +281,10 @@ def show_stability(params: Session, result: StabilityResult, plot: bool) -> None
 @app.command()
 def plant(
     session: SessionArg,
-    speed: Annotated[float, typer.Option(help="Wind speed (m/s).")],
-    model: Annotated[str, typer.Option(help="fe | section.")] = "fe",
+    speed: Annotated[
+        float | None, typer.Option(help="Wind speed (m/s; default control.plant_speed).")
+    ] = None,
+    model: Annotated[str | None, typer.Option(help="fe (default) | section.")] = None,
     export: Annotated[
         str | None, typer.Option(help="Write A, B, C, D and names to FILE.npz or FILE.mat.")
     ] = None,
@@ -254,22 +299,17 @@ def plant(
     set_: SetOpt = None,
 ) -> None:
     """The open-loop flap control plant: order, signals, poles, a frequency response."""
-    if model not in ("fe", "section"):
-        raise fail(f"--model: must be fe or section, got {model!r}", 2)
     params = open_session(session, set_)
-    channel = [int(v) if v.isdigit() else v for v in (input_, output)]
-    result = guarded(
-        lambda: run_plant(
-            params, speed, model=model, input=channel[0], output=channel[1], export=export
-        )
-    )
+    request = PlantRequest(speed=speed, model=model, input=input_, output=output, export=export)
+    result = run("plant", params, request, bar=False)
     if json_out:
         print_json(result.to_dict())
         return
     data = result.to_dict()
     unstable = data["unstable"]
     out.print(
-        f"[b]{params.name}[/b]: {data['model']} plant at {speed:g} m/s, order {data['order']}, "
+        f"[b]{params.name}[/b]: {data['model']} plant at {data['speed']:g} m/s, "
+        f"order {data['order']}, "
         f"{len(data['inputs'])} inputs, {len(data['outputs'])} outputs, "
         + (f"[red]{unstable} unstable pole(s)[/]" if unstable else "stable"),
         highlight=False,
@@ -314,27 +354,12 @@ def report(
     set_: SetOpt = None,
 ) -> None:
     """A design-review document of a saved session (Markdown, or HTML)."""
-    import dataclasses
-
-    from core.review import missing_results, result_record
     from core.session import resolve_session_path, write_atomic
     from flaptui.report import build_report, to_html, to_markdown
 
     params = open_session(session, set_)
-    computed: list[str] = []
-    if compute:
-        results = dict(params.results)
-        for kind in missing_results(params):
-            result = guarded(
-                lambda kind=kind: with_progress(
-                    lambda p: (
-                        run_modes(params) if kind == "modes" else run_stability(params, progress=p)
-                    )
-                )
-            )
-            results[kind] = result_record(params, kind, result.to_dict())
-            computed.append(kind)
-        params = dataclasses.replace(params, results=results)
+    outcome = run("report", params, ReportRequest(compute=compute))
+    params, computed = outcome.session, outcome.computed
     source = str(guarded(lambda: resolve_session_path(session)))
     blocks = build_report(params, source, computed)
     as_html = output is not None and output.lower().endswith((".html", ".htm"))
@@ -386,19 +411,24 @@ CoverageOpt = Annotated[
     float | None, typer.Option(help="Fraction of the main span fitted with flaps.")
 ]
 OrderOpt = Annotated[
-    int | None, typer.Option(help="Reduce the controller to this order (balanced truncation).")
+    str | None,
+    typer.Option(
+        help="Reduce the controller to this order (balanced truncation), or none for the "
+        "full controller (default control.order).",
+        metavar="N|none",
+    ),
 ]
 
 
-def speed_list(text: str | None) -> list[float] | None:
-    if text is None:
-        return None
-    parsed = parse_speed_range(text)
-    if not isinstance(parsed, dict) or parsed["step"] <= 0 or parsed["stop"] < parsed["start"]:
-        raise fail(f"--speeds: expected start:stop:step with stop >= start, got {text!r}", 2)
-    from core.session import SpeedRange
-
-    return SpeedRange(**parsed).values()
+def order_value(order: str | None) -> str | None:
+    """``--order``: a number or ``none``; the old ``0`` still means none, with a warning."""
+    if order is not None and order.strip() == "0":
+        err.print(
+            "warning: --order 0 is deprecated; use --order none for the full controller",
+            highlight=False,
+        )
+        return "none"
+    return order
 
 
 @app.command()
@@ -426,26 +456,17 @@ def robust(
 
     Positive feedback, as in the paper: u = K y, gamma = ||[K; I](I - P K)^-1 [P I]||.
     """
-    from core.control import robust_sweep
-
     params = open_session(session, set_)
-    wanted = speed_list(speeds)
-    result = guarded(
-        lambda: with_progress(
-            lambda p: robust_sweep(
-                params,
-                design=design,
-                speeds=wanted,
-                flaps=flaps,
-                coverage=coverage,
-                gamma_factor=gamma_factor,
-                order=order,
-                export_dir=export,
-                progress=p,
-            )
-        )
+    request = RobustRequest(
+        design=design,
+        speeds=speeds,
+        flaps=flaps,
+        coverage=coverage,
+        gamma_factor=gamma_factor,
+        order=order_value(order),
+        export_dir=export,
     )
-    data = result.to_dict()
+    data = run("robust", params, request).to_dict()
     if json_out:
         print_json(data)
         return
@@ -479,6 +500,49 @@ def robust(
         show_figure(plots.robustness, [data])
 
 
+@app.command()
+def controller(
+    session: SessionArg,
+    speed: Annotated[
+        float | None, typer.Option(help="Wind speed (m/s; default control.plant_speed).")
+    ] = None,
+    design: DesignOpt = None,
+    flaps: FlapsOpt = None,
+    coverage: CoverageOpt = None,
+    gamma_factor: Annotated[
+        float | None, typer.Option(help="gamma = factor * gamma_min (default 1.1).")
+    ] = None,
+    order: OrderOpt = None,
+    json_out: JsonOpt = False,
+    plot: PlotOpt = True,
+    set_: SetOpt = None,
+) -> None:
+    """The controller designed at one speed: its magnitude map and main entries."""
+    params = open_session(session, set_)
+    request = ControllerRequest(
+        speed=speed,
+        design=design,
+        flaps=flaps,
+        coverage=coverage,
+        gamma_factor=gamma_factor,
+        order=order_value(order),
+    )
+    data = run("controller", params, request).to_dict()
+    if json_out:
+        print_json(data)
+        return
+    designed = data["design"]
+    out.print(
+        f"{params.name}: {designed['design']} controller at {data['speed']:g} m/s, order "
+        f"{designed['controller_order']}, gamma {words_gamma(designed['gamma'])}; "
+        "positive feedback u = K y",
+        highlight=False,
+    )
+    if plot:
+        show_figure(plots.magnitude_map, data)
+        show_figure(plots.controller_entries, data)
+
+
 def words_gamma(value: float | None) -> str:
     return "inf (no stabilising controller)" if value is None else f"{value:.3f}"
 
@@ -493,32 +557,28 @@ def layout(
     target_gamma: Annotated[
         float | None, typer.Option(help="Robustness target (default control.target_gamma).")
     ] = None,
-    design: DesignOpt = "fe",
+    design: Annotated[
+        str | None, typer.Option(help="fe | diagonal (default control.layout_design, fe).")
+    ] = None,
+    gamma_factor: Annotated[
+        float | None, typer.Option(help="gamma = factor * gamma_min (default 1.1).")
+    ] = None,
+    order: OrderOpt = None,
     json_out: JsonOpt = False,
     plot: PlotOpt = True,
     set_: SetOpt = None,
 ) -> None:
     """Flap-layout study: up to which wind speed each flap count keeps gamma below a target."""
-    from core.jobs import run_layout
-
     params = open_session(session, set_)
-    try:
-        wanted = None if counts is None else [int(c) for c in counts.split(",") if c.strip()]
-    except ValueError:
-        raise fail(f"--counts: expected integers like 5,11,19, got {counts!r}", 2) from None
-    result = guarded(
-        lambda: with_progress(
-            lambda p: run_layout(
-                params,
-                wanted,
-                speeds=speed_list(speeds),
-                target_gamma=target_gamma,
-                design=design or "fe",
-                progress=p,
-            )
-        )
+    request = LayoutRequest(
+        counts=counts,
+        speeds=speeds,
+        target_gamma=target_gamma,
+        design=design,
+        gamma_factor=gamma_factor,
+        order=order_value(order),
     )
-    data = result.to_dict()
+    data = run("layout", params, request).to_dict()
     if json_out:
         print_json(data)
         return
@@ -545,8 +605,13 @@ def layout(
 @app.command()
 def simulate(
     session: SessionArg,
-    speed: Annotated[float, typer.Option(help="Wind speed (m/s).")],
-    design: DesignOpt = "fe",
+    speed: Annotated[
+        float | None, typer.Option(help="Wind speed (m/s; default the first simulation.speeds).")
+    ] = None,
+    design: Annotated[
+        str | None,
+        typer.Option(help="section | diagonal | fe (default simulation.design, fe)."),
+    ] = None,
     flaps: FlapsOpt = None,
     coverage: CoverageOpt = None,
     order: OrderOpt = None,
@@ -557,21 +622,18 @@ def simulate(
     set_: SetOpt = None,
 ) -> None:
     """Open- and closed-loop response from an initial twist (2 deg at mid-span)."""
-    from core.simulation import simulate as run_simulation
-
     params = open_session(session, set_)
-    result = guarded(
-        lambda: run_simulation(
-            params,
-            speed,
-            design=design or "fe",
-            flaps=flaps,
-            coverage=coverage,
-            order=order,
-            duration=duration,
-        )
+    request = SimulationRequest(
+        speeds=None if speed is None else [speed],
+        design=design,
+        flaps=flaps,
+        coverage=coverage,
+        order=order_value(order),
+        duration=duration,
     )
-    data = result.to_dict()
+    if speed is None:  # one run, as before: the first of simulation.speeds
+        request = dataclasses.replace(request, speeds=[params.simulation.speeds[0]])
+    data = run("simulation", params, request).to_dict()["runs"][0]
     if csv:
         guarded(lambda: write_histories_csv(data, csv))
     if json_out:
@@ -581,7 +643,7 @@ def simulate(
         err.print(f"[yellow]warning:[/] {warning}", highlight=False)
     out.print(
         f"{params.name}: {data['design']} controller of order {data['controller_order']} at "
-        f"{speed:g} m/s (gamma {words_gamma(data['gamma'])}); largest flap angle "
+        f"{data['speed']:g} m/s (gamma {words_gamma(data['gamma'])}); largest flap angle "
         f"{data['flap_max_deg_overall']:.2f} deg",
         highlight=False,
     )
@@ -647,35 +709,30 @@ def study(
     import signal
     import threading
 
-    from core.session import apply_overrides, read_session_data
-    from core.study import default_results_path, plan_study, run_study
+    from core.session import resolve_session_path
+    from core.study import default_results_path
 
-    if not vary:
-        raise fail("--vary: give at least one KEY=V1,V2,... to vary", 2)
-    data, path = guarded(lambda: read_session_data(session))
-    base = guarded(lambda: apply_overrides(data, set_ or ()))
-    settings = {"design": design, "speeds": speeds, "target_gamma": target_gamma}
-    settings = {k: v for k, v in settings.items() if v is not None}
-    plan = guarded(lambda: plan_study(base, vary, settings))
+    params = open_session(session, set_)
+    path = guarded(lambda: resolve_session_path(session))
     target = out_file or str(default_results_path(path))
+    request = StudyRequest(
+        varies=tuple(vary or ()),
+        design=design,
+        speeds=speeds,
+        target_gamma=target_gamma,
+        out_path=target,
+        workers=workers,
+        scheduler=scheduler,
+        resume=resume,
+    )
     cancel = threading.Event()
     previous = signal.signal(signal.SIGINT, lambda *_: cancel.set())
     try:
         result = guarded(
-            lambda: run_with_study_progress(
-                lambda progress: run_study(
-                    base,
-                    vary,
-                    settings,
-                    out_path=target,
-                    workers=workers,
-                    scheduler=scheduler,
-                    resume=resume,
-                    progress=progress,
-                    cancel=cancel,
-                ),
-                total=len(plan.points),
-            )
+            lambda: with_progress(
+                lambda p: run_job("study", params, request, progress=p, cancel=cancel)
+            ),
+            StudyRequest,
         )
     finally:
         signal.signal(signal.SIGINT, previous)
@@ -708,25 +765,6 @@ def study(
         err.print("stopped: the finished points are kept; --resume continues")
     if plot:
         show_figure(plots.study_targets, data_out)
-
-
-def run_with_study_progress(work: Callable[[Callable[..., None]], T], total: int) -> T:
-    """A progress bar with points done, running and failed, and the elapsed time."""
-    from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
-
-    columns = (TextColumn("{task.description}"), BarColumn(), TimeElapsedColumn())
-    with Progress(*columns, console=err, transient=True) as bar:
-        task = bar.add_task("study", total=total)
-
-        def progress(done: int, running: int, failed: int, total: int) -> None:
-            bar.update(
-                task,
-                completed=done,
-                total=total,
-                description=f"{done}/{total} done, {running} running, {failed} failed",
-            )
-
-        return work(progress)
 
 
 @app.callback(invoke_without_command=True)

@@ -11,8 +11,6 @@ from __future__ import annotations
 
 from typing import Any
 
-KIND_COLORS = {"vertical": "blue", "torsional": "red", "lateral": "green"}
-
 
 def mode_shapes(plt: Any, result: dict, indices: list[int]) -> None:
     """Mode shapes along the bridge, one curve per mode (1-based indices)."""

@@ -1,9 +1,54 @@
-"""The job layer: one function per user action, shared by the CLI and the app (`actions`)."""
+"""The job layer: every user action as one function of a session and a typed request.
 
-from core.jobs.actions import run_controller_map, run_layout, run_simulations
+Both faces go through here: a CLI command and the app's job build the same
+request, call `run_job` and show the result's ``to_dict()``, so they cannot
+disagree.  A request (`core.jobs.request`) resolves every default once,
+from the session, and checks each value with the session key it overrides.
+
+=============  ===========================  ===================================
+job            request                      runner (module)
+=============  ===========================  ===================================
+modes          `ModesRequest`               `core.jobs.analyses.modes`
+stability      `StabilityRequest`           `core.jobs.analyses.stability`
+plant          `PlantRequest`               `core.jobs.analyses.plant`
+robust         `RobustRequest`              `core.jobs.control.robust`
+controller     `ControllerRequest`          `core.jobs.control.controller`
+layout         `LayoutRequest`              `core.jobs.control.layout`
+simulation     `SimulationRequest`          `core.jobs.control.simulation`
+study          `StudyRequest`               `core.jobs.study.study`
+report         `ReportRequest`              `core.jobs.report.report`
+=============  ===========================  ===================================
+
+Importing this package loads no control code: the runners import the
+stages they need when they run.
+"""
+
+from core.jobs.analyses import ModesRequest, PlantRequest, StabilityRequest
+from core.jobs.control import (
+    ControllerRequest,
+    LayoutRequest,
+    RobustRequest,
+    SimulationRequest,
+)
+from core.jobs.registry import JOBS, Job, run_job
+from core.jobs.report import ReportRequest
+from core.jobs.request import Request, Resolved, option
+from core.jobs.study import StudyRequest
 
 __all__ = [
-    "run_controller_map",
-    "run_layout",
-    "run_simulations",
+    "JOBS",
+    "ControllerRequest",
+    "Job",
+    "LayoutRequest",
+    "ModesRequest",
+    "PlantRequest",
+    "ReportRequest",
+    "Request",
+    "Resolved",
+    "RobustRequest",
+    "SimulationRequest",
+    "StabilityRequest",
+    "StudyRequest",
+    "option",
+    "run_job",
 ]

@@ -7,7 +7,7 @@ import json
 import numpy as np
 from typer.testing import CliRunner
 
-from core.control.coprime import gamma_min, robustness_index
+from core.control import gamma_min, robustness_index
 from flaptui.cli import app
 
 runner = CliRunner()
@@ -92,3 +92,54 @@ def test_layout_and_simulate():
     assert open_pitch[-200:].max() > open_pitch[:200].max()  # grows
     assert closed_pitch[-200:].max() < 0.5 * closed_pitch[:200].max()  # decays
     assert max(data["closed_loop"]["flap_max_deg"]) < 15
+
+
+def test_flags_accept_what_their_session_key_accepts():
+    """A flag's error names the flag and the key, with the schema's own message."""
+    for args, flag, key in (
+        (["--gamma-factor", "0.5"], "--gamma-factor", "control.gamma_factor"),
+        (["--order", "-2"], "--order", "control.order"),
+        (["--order", "two"], "--order", "control.order"),
+        (["--flaps", "0"], "--flaps", "flaps.count"),
+        (["--coverage", "2"], "--coverage", "flaps.coverage"),
+        (["--speeds", "a:b:c"], "--speeds", "control.speeds"),
+    ):
+        bad = runner.invoke(app, ["robust", "long-span-2400", *args, "--json"])
+        assert bad.exit_code == 2, (args, bad.output)
+        assert f"{flag} ({key}" in bad.stderr, bad.stderr
+        assert "Traceback" not in bad.output
+    same = runner.invoke(
+        app, ["robust", "long-span-2400", "--set", "control.gamma_factor=0.5", "--json"]
+    )
+    assert same.exit_code == 2 and "control.gamma_factor: must be >= 1" in same.stderr
+    both = runner.invoke(app, ["robust", "long-span-2400", "--flaps", "5", "--coverage", "0.5"])
+    assert both.exit_code == 2 and "--coverage" in both.stderr
+
+
+def test_order_none_and_the_deprecated_zero():
+    base = ["robust", "long-span-2400", "--design", "section", "--speeds", "50:50:1", "--json"]
+    reduced = ["--set", "control.order=4"]
+    full = json.loads(runner.invoke(app, base).stdout)
+    none = runner.invoke(app, [*base, *reduced, "--order", "none"])
+    zero = runner.invoke(app, [*base, *reduced, "--order", "0"])
+    assert none.exit_code == 0 and zero.exit_code == 0, zero.output
+    assert "deprecated" in zero.stderr and "--order none" in zero.stderr
+    for result in (none, zero):
+        data = json.loads(result.stdout)
+        assert data["order"] is None and data["gamma"] == full["gamma"]
+    four = json.loads(runner.invoke(app, [*base, *reduced]).stdout)
+    assert four["order"] == 4
+
+
+def test_controller_command():
+    result = runner.invoke(
+        app, ["controller", "long-span-2400", "--speed", "56", "--design", "section", "--json"]
+    )
+    assert result.exit_code == 0, result.output
+    data = json.loads(result.stdout)
+    assert data["speed"] == 56 and data["design"]["design"] == "section"
+    assert data["map"] and data["response"]
+    text = runner.invoke(
+        app, ["controller", "long-span-2400", "--speed", "56", "--design", "section", "--no-plot"]
+    )
+    assert text.exit_code == 0 and "positive feedback" in text.stdout

@@ -1,0 +1,195 @@
+"""The control jobs: robust designs over wind speed, the controller map, the
+flap-layout study and the time simulations.
+
+Every design choice a request leaves out comes from the session, through one
+rule: the request's value if given, else the session key it stands for
+(`core.jobs.request`).  The robust design and the controller map follow
+``control.design``, the layout study ``control.layout_design`` and the
+simulation ``simulation.design`` (both ``"fe"`` by default: a layout study
+needs a bridge design, and the paper simulates the full bridge).
+"""
+
+from __future__ import annotations
+
+import threading
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from core.errors import InputError, Problem
+from core.jobs.request import Request, option
+from core.progress import Progress, check_cancel
+from core.session import Session, Spec
+
+
+@dataclass(frozen=True, kw_only=True)
+class DesignRequest(Request):
+    """The design choices shared by every control job."""
+
+    flaps: int | None = option(
+        key="flaps.count", also={"flaps.coverage": None}, doc="number of flapped elements"
+    )
+    coverage: float | None = option(key="flaps.coverage", doc="fraction of the main span")
+    gamma_factor: float | None = option(key="control.gamma_factor", doc="gamma / gamma_min")
+    order: int | str | None = option(key="control.order", doc="reduced order, or none")
+
+    exclusive = (("flaps", "coverage"),)
+
+
+def _choices(s: Session, design: str) -> dict[str, Any]:
+    """The engine's design arguments, every one resolved from the session `s`."""
+    return {"design": design, "gamma_factor": s.control.gamma_factor, "order": s.control.order}
+
+
+@dataclass(frozen=True, kw_only=True)
+class RobustRequest(DesignRequest):
+    """Glover-McFarlane designs over wind speed (`flaptui robust`, F9)."""
+
+    design: str | None = option(key="control.design", doc="section | diagonal | fe")
+    speeds: str | None = option(key="control.speeds", doc="start:stop:step (m/s)")
+    export_dir: str | None = option(
+        spec=Spec(kind="str"), doc="folder for the plant and controller files"
+    )
+
+
+def robust(
+    session: Session,
+    request: RobustRequest,
+    progress: Progress | None = None,
+    cancel: threading.Event | None = None,
+):
+    from core.control import robust_sweep
+
+    resolved = request.resolve(session)
+    s = resolved.session
+    return robust_sweep(
+        s,
+        speeds=s.control.speeds.values(),
+        export_dir=resolved.options["export_dir"],
+        progress=progress,
+        cancel=cancel,
+        **_choices(s, s.control.design),
+    )
+
+
+@dataclass(frozen=True, kw_only=True)
+class ControllerRequest(DesignRequest):
+    """The controller at one speed: magnitude map and main entries (paper Figs 17-18)."""
+
+    design: str | None = option(key="control.design", doc="section | diagonal | fe")
+    speed: float | None = option(key="control.plant_speed", doc="wind speed (m/s)")
+
+
+@dataclass(frozen=True)
+class ControllerResult:
+    """The designed controller, its magnitude map and frequency response."""
+
+    data: dict[str, Any]
+
+    def to_dict(self) -> dict[str, Any]:
+        return self.data
+
+
+def controller(
+    session: Session,
+    request: ControllerRequest,
+    progress: Progress | None = None,
+    cancel: threading.Event | None = None,
+) -> ControllerResult:
+    from core.control import controller_frequency_response, design_controller, magnitude_map
+
+    s = request.resolve(session).session
+    speed = s.control.plant_speed
+    designed = design_controller(s, speed, **_choices(s, s.control.design))
+    response = controller_frequency_response(designed, np.geomspace(1e-2, 1e2, 300))
+    return ControllerResult(
+        {
+            "speed": speed,
+            "design": designed.to_dict(),
+            "map": magnitude_map(designed).to_dict(),
+            "response": response.to_dict(),
+        }
+    )
+
+
+@dataclass(frozen=True, kw_only=True)
+class LayoutRequest(Request):
+    """Flap-layout study: the speed up to which each flap count keeps gamma below a target."""
+
+    counts: str | None = option(key="control.layout_counts", doc="flap counts, e.g. 5,11,19")
+    speeds: str | None = option(key="control.speeds", doc="start:stop:step (m/s)")
+    target_gamma: float | None = option(key="control.target_gamma", doc="robustness target")
+    design: str | None = option(key="control.layout_design", doc="fe | diagonal")
+    gamma_factor: float | None = option(key="control.gamma_factor", doc="gamma / gamma_min")
+    order: int | str | None = option(key="control.order", doc="reduced order, or none")
+
+
+def _counts(s: Session) -> list[int]:
+    counts = s.control.layout_counts
+    if any(not float(c).is_integer() for c in counts):
+        raise InputError(
+            Problem("control.layout_counts", f"must be whole flap counts, got {list(counts)}")
+        )
+    return [int(c) for c in counts]
+
+
+def layout(
+    session: Session,
+    request: LayoutRequest,
+    progress: Progress | None = None,
+    cancel: threading.Event | None = None,
+):
+    from core.control import layout_study
+
+    s = request.resolve(session).session
+    return layout_study(
+        s,
+        _counts(s),
+        speeds=s.control.speeds.values(),
+        target_gamma=s.control.target_gamma,
+        progress=progress,
+        cancel=cancel,
+        **_choices(s, s.control.layout_design),
+    )
+
+
+@dataclass(frozen=True, kw_only=True)
+class SimulationRequest(DesignRequest):
+    """Open- and closed-loop response from an initial twist (`flaptui simulate`, F10)."""
+
+    speeds: str | None = option(key="simulation.speeds", doc="wind speeds (m/s)")
+    design: str | None = option(key="simulation.design", doc="section | diagonal | fe")
+    duration: float | None = option(key="simulation.duration", doc="simulated time (s)")
+
+
+@dataclass(frozen=True)
+class SimulationsResult:
+    """One `core.simulation.SimulationResult` per wind speed."""
+
+    speeds: list[float]
+    runs: list[Any]
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"speeds": self.speeds, "runs": [r.to_dict() for r in self.runs]}
+
+
+def simulation(
+    session: Session,
+    request: SimulationRequest,
+    progress: Progress | None = None,
+    cancel: threading.Event | None = None,
+) -> SimulationsResult:
+    from core.simulation import simulate
+
+    s = request.resolve(session).session
+    speeds = [float(u) for u in s.simulation.speeds]
+    runs = []
+    for i, speed in enumerate(speeds):
+        check_cancel(cancel)
+        runs.append(
+            simulate(s, speed, duration=s.simulation.duration, **_choices(s, s.simulation.design))
+        )
+        if progress is not None:
+            progress(i + 1, len(speeds), f"U = {speed:g} m/s")
+    return SimulationsResult(speeds=speeds, runs=runs)

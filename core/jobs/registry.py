@@ -1,0 +1,146 @@
+"""The registry of jobs: every user action, once, for the CLI and the app.
+
+A `Job` names an action, its request type and its runner; the CLI commands
+and the app's jobs (keys, palette entries, progress titles) are built from
+`JOBS`, and `run_job` is the one way either face runs an action.
+"""
+
+from __future__ import annotations
+
+import threading
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+from core.errors import InputError, Problem
+from core.jobs import analyses, control, report, study
+from core.jobs.request import Request
+from core.progress import Progress
+from core.session import Session
+
+
+@dataclass(frozen=True)
+class Job:
+    """One user action.
+
+    ``name`` is also the key of its stored result in a session,
+    ``command`` the CLI command, ``title`` the words the faces show
+    ("running the robust design...").
+    """
+
+    name: str
+    command: str
+    title: str
+    summary: str
+    request: type[Request]
+    runner: Callable[..., Any]
+    stored: bool = True  # the app keeps the result in the session
+    verb: str = "Run"
+
+    @property
+    def label(self) -> str:
+        """The action in words, as a menu shows it ("Run stability analysis")."""
+        return f"{self.verb} {self.title}"
+
+
+JOBS: dict[str, Job] = {
+    job.name: job
+    for job in (
+        Job(
+            "modes",
+            "modes",
+            "modal analysis",
+            "Natural modes of the bridge",
+            analyses.ModesRequest,
+            analyses.modes,
+        ),
+        Job(
+            "stability",
+            "stability",
+            "stability analysis",
+            "Flutter and divergence",
+            analyses.StabilityRequest,
+            analyses.stability,
+        ),
+        Job(
+            "plant",
+            "plant",
+            "control plant",
+            "Flap plant at control.plant_speed",
+            analyses.PlantRequest,
+            analyses.plant,
+        ),
+        Job(
+            "robust",
+            "robust",
+            "robust design",
+            "Glover-McFarlane over control.speeds",
+            control.RobustRequest,
+            control.robust,
+        ),
+        Job(
+            "controller",
+            "controller",
+            "controller map",
+            "Controller at control.plant_speed",
+            control.ControllerRequest,
+            control.controller,
+        ),
+        Job(
+            "layout",
+            "layout",
+            "flap-layout study",
+            "Gamma for control.layout_counts",
+            control.LayoutRequest,
+            control.layout,
+        ),
+        Job(
+            "simulation",
+            "simulate",
+            "time simulation",
+            "Open and closed loop",
+            control.SimulationRequest,
+            control.simulation,
+        ),
+        Job(
+            "study",
+            "study",
+            "design study",
+            "A grid of designs on Dask workers",
+            study.StudyRequest,
+            study.study,
+        ),
+        Job(
+            "report",
+            "report",
+            "design review",
+            "Results for the review document",
+            report.ReportRequest,
+            report.report,
+            stored=False,
+        ),
+    )
+}
+
+
+def run_job(
+    name: str,
+    session: Session,
+    request: Request | None = None,
+    *,
+    progress: Progress | None = None,
+    cancel: threading.Event | None = None,
+) -> Any:
+    """Run job `name` on a validated `session`; the result has ``to_dict()``.
+
+    `request` defaults to the job's empty request (everything from the
+    session).  Raises `InputError` (naming session keys or request fields),
+    `NumericalError` or `Cancelled`.
+    """
+    job = JOBS.get(name)
+    if job is None:
+        raise InputError(Problem("job", f"unknown job {name!r} (one of {', '.join(JOBS)})"))
+    request = job.request() if request is None else request
+    if not isinstance(request, job.request):
+        raise TypeError(f"job {name!r} takes a {job.request.__name__}")
+    return job.runner(session, request, progress=progress, cancel=cancel)

@@ -1,0 +1,92 @@
+"""The design-study job: a grid of session variants on Dask workers.
+
+The study settings a request gives (design, design speeds, target gamma)
+override every point's session; those it leaves out come from each point's
+own session, so a study that varies ``control.design`` designs each point
+as its session says.  Both faces pass the same request, so the CLI and the
+app run the same designs.
+"""
+
+from __future__ import annotations
+
+import threading
+from dataclasses import dataclass, field
+
+from core.errors import InputError, Problem
+from core.jobs.request import Request, option
+from core.progress import Progress
+from core.session import Session, Spec
+
+
+@dataclass(frozen=True, kw_only=True)
+class StudyRequest(Request):
+    """A grid of design variants (`flaptui study`, the app's Study tab)."""
+
+    varies: tuple[str, ...] = field(
+        default=()
+    )  # "KEY=V1,V2,..." or "KEY=a:b:c", checked by the grid
+    design: str | None = option(key="control.design", doc="section | diagonal | fe")
+    speeds: str | None = option(key="control.speeds", doc="design speeds start:stop:step (m/s)")
+    target_gamma: float | None = option(key="control.target_gamma", doc="robustness target")
+    out_path: str | None = option(spec=Spec(kind="str"), doc="results file (JSON lines)")
+    workers: int | None = option(
+        spec=Spec(kind="int", ge=1, le=1024), doc="local workers (default: one per core)"
+    )
+    scheduler: str | None = option(spec=Spec(kind="str"), doc="Dask scheduler address")
+    resume: bool | None = option(spec=Spec(kind="bool"), doc="keep the finished points")
+    threads: bool | None = option(
+        spec=Spec(kind="bool"),
+        doc="local workers as threads of this process (for a host that cannot fork)",
+    )
+
+
+def study(
+    session: Session,
+    request: StudyRequest,
+    progress: Progress | None = None,
+    cancel: threading.Event | None = None,
+):
+    from core.study import run_study
+
+    resolved = request.resolve(session)  # every setting checked by its session key
+    o = resolved.options
+    if not request.varies:
+        raise InputError(Problem("varies", "give at least one KEY=V1,V2,... to vary"))
+    if o["out_path"] is None:
+        raise InputError(Problem("out_path", "the results file is required"))
+    settings = {
+        k: getattr(request, f)
+        for k, f in (("design", "design"), ("speeds", "speeds"), ("target_gamma", "target_gamma"))
+        if getattr(request, f) is not None
+    }
+
+    def study_progress(done: int, running: int, failed: int, total: int) -> None:
+        if progress is not None:
+            progress(done, total, f"{done}/{total} points, {running} running, {failed} failed")
+
+    arguments = {
+        "out_path": o["out_path"],
+        "resume": bool(o["resume"]),
+        "progress": study_progress,
+        "cancel": cancel,
+    }
+    base = session.to_dict()
+    if not o["threads"]:
+        return run_study(
+            base,
+            request.varies,
+            settings,
+            workers=o["workers"],
+            scheduler=o["scheduler"],
+            **arguments,
+        )
+    from distributed import Client
+
+    from core.study import local_cluster
+
+    cluster = local_cluster(o["workers"] or 1, processes=False)
+    try:
+        with Client(cluster) as client:
+            return run_study(base, request.varies, settings, client=client, **arguments)
+    finally:
+        cluster.close()
