@@ -18,7 +18,7 @@ from typing import Any
 
 from core.errors import InputError, Problem
 from core.plant import flapped_elements
-from core.session import Flaps, Session, Spec, check_field, check_key, key_spec, speed_range
+from core.session import Flaps, Session, check_key, key_spec, speed_list
 
 #: The designs: where the controller is synthesised and how it is applied
 #: (the choices of ``control.design``: ``section``, ``diagonal``, ``fe``).
@@ -114,11 +114,6 @@ def design_request(
     return DesignRequest(design=design, flaps=spec, factor=float(factor), order=order)
 
 
-def _design_speed_spec() -> Spec:
-    """A design speed of ``control.speeds``: the range's own bounds, and > 0."""
-    return dataclasses.replace(key_spec("control.speeds.stop"), ge=None, gt=0.0)
-
-
 def resolve_speeds(
     session: Session, speeds: Sequence[float] | str | Mapping[str, Any] | None
 ) -> list[float]:
@@ -130,16 +125,8 @@ def resolve_speeds(
     (``<= 1000``) and must be ``> 0`` for a design (``InputError`` naming
     ``control.speeds``).
     """
-    if speeds is None:
-        values = session.control.speeds.values()
-    elif isinstance(speeds, str | Mapping):
-        values = speed_range("control.speeds", speeds)
-    else:
-        values = list(speeds)
-    if not values:
-        raise InputError(Problem("control.speeds", "no wind speeds given"))
-    spec = _design_speed_spec()
-    return sorted({check_field("control.speeds", spec, value) for value in values})
+    raw = session.control.speeds.values() if speeds is None else speeds
+    return speed_list("control.speeds", raw, positive=True)
 
 
 __all__ = ["DESIGNS", "DesignRequest", "design_request", "resolve_speeds"]

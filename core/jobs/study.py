@@ -17,6 +17,9 @@ from core.jobs.request import Request, option
 from core.progress import Progress
 from core.session import Session, Spec
 
+#: Request fields passed to the study engine as its settings.
+STUDY_SETTINGS = ("design", "speeds", "target_gamma")
+
 
 @dataclass(frozen=True, kw_only=True)
 class StudyRequest(Request):
@@ -54,11 +57,9 @@ def study(
         raise InputError(Problem("varies", "give at least one KEY=V1,V2,... to vary"))
     if o["out_path"] is None:
         raise InputError(Problem("out_path", "the results file is required"))
-    settings = {
-        k: getattr(request, f)
-        for k, f in (("design", "design"), ("speeds", "speeds"), ("target_gamma", "target_gamma"))
-        if getattr(request, f) is not None
-    }
+    # The study settings have the names of these fields; the ones not given are
+    # resolved from each point's own session by the study engine.
+    settings = {k: v for k, v in request.given().items() if k in STUDY_SETTINGS}
 
     def study_progress(done: int, running: int, failed: int, total: int) -> None:
         if progress is not None:

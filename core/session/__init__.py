@@ -19,7 +19,14 @@ The lowest stage: every other stage takes a validated `Session`.
 
 from core.session.aerodynamics import Actuator, Aero, Flaps
 from core.session.bridge import GRAVITY, Bridge, Cables, Girder, Section, Supports
-from core.session.checks import check_field, check_key, key_spec, speed_range, with_values
+from core.session.checks import (
+    check_field,
+    check_key,
+    key_spec,
+    speed_list,
+    speed_range,
+    with_values,
+)
 from core.session.files import (
     apply_overrides,
     bundled_folder,
@@ -87,6 +94,7 @@ __all__ = [
     "save_session",
     "set_origin",
     "set_path",
+    "speed_list",
     "speed_range",
     "validate",
     "with_values",

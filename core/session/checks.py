@@ -10,7 +10,8 @@ checked with a `Spec` of their own through `check_field`.
 from __future__ import annotations
 
 import copy
-from collections.abc import Mapping
+import dataclasses
+from collections.abc import Mapping, Sequence
 from typing import Any
 
 from core.errors import InputError, Problem
@@ -57,6 +58,33 @@ def speed_range(key: str, raw: Any) -> list[float]:
     if problems or built is None:
         raise InputError(problems or [Problem(key, "expected start:stop:step")])
     return built.values()
+
+
+def speed_list(
+    key: str, raw: Any, *, name: str | None = None, positive: bool = False
+) -> list[float]:
+    """Wind speeds given for the range block ``key``, ascending without repeats (m/s).
+
+    ``raw`` is a range (``"start:stop:step"`` or a mapping, checked by
+    `speed_range`) or a sequence of speeds, each checked with the bounds of
+    ``key.stop`` (and ``> 0`` when `positive`).  Problems name ``name``
+    (default ``key``).
+    """
+    name = name or key
+    if isinstance(raw, str | Mapping):
+        values = speed_range(key, raw)
+    elif isinstance(raw, Sequence):
+        values = list(raw)
+    else:
+        raise InputError(
+            Problem(name, f"must be start:stop:step or a list of speeds, got {raw!r}")
+        )
+    if not values:
+        raise InputError(Problem(name, "no wind speeds given"))
+    spec = key_spec(f"{key}.stop")
+    if positive:
+        spec = dataclasses.replace(spec, ge=None, gt=0.0)
+    return sorted({check_field(name, spec, value) for value in values})
 
 
 def with_values(session: Session, values: Mapping[str, Any]) -> Session:

@@ -13,7 +13,7 @@ from collections.abc import Iterable, Mapping
 from typing import Any
 
 from core.errors import InputError, Problem
-from core.session import Session, Spec, check_field, key_spec, speed_range
+from core.session import Session, check_field, key_spec, speed_list
 
 #: Study settings, their session counterpart (``None``: no session key).
 SETTINGS = {
@@ -32,33 +32,22 @@ DEFAULT_MODEL = "fe"
 #: The choices of the ``model`` setting: those of the session's stability model.
 MODEL_KEY = "analysis.model"
 
-#: One speed of a list of speeds (m/s); a range is checked by its session key.
-SPEED = Spec(kind="float", unit="m/s", doc="a wind speed", ge=0)
-
 
 def _speed_list(name: str, raw: Any) -> list[float]:
-    """``"a:b:c"``, ``{"start":..}`` or a list of numbers into a list of speeds (m/s).
+    """A range (``"a:b:c"``, a mapping) or a list of speeds for setting ``name`` (m/s).
 
-    A range is checked by its session key (``SETTINGS[name]``, e.g.
-    ``control.speeds``); a list is a list of speeds, each finite and >= 0,
-    returned ascending without repeats.  Problems name the setting.
+    Checked as the setting's session key (``SETTINGS[name]``, e.g.
+    ``control.speeds``) checks them; problems name the setting.
     """
-    if isinstance(raw, str | Mapping):
-        key = SETTINGS[name]
-        assert key is not None
-        try:
-            return speed_range(key, raw if isinstance(raw, str) else dict(raw))
-        except InputError as exc:
-            why = "; ".join(p.message for p in exc.problems if p.path != key) or f"got {raw!r}"
-            raise InputError(
-                Problem(name, f"must be start:stop:step or a list of speeds: {why}")
-            ) from None
-    if isinstance(raw, list | tuple):
-        out = sorted({check_field(name, SPEED, value) for value in raw})
-        if not out:
-            raise InputError(Problem(name, "no speeds given"))
-        return out
-    raise InputError(Problem(name, f"must be start:stop:step or a list of speeds, got {raw!r}"))
+    key = SETTINGS[name]
+    assert key is not None
+    try:
+        return speed_list(key, raw if not isinstance(raw, Mapping) else dict(raw), name=name)
+    except InputError as exc:
+        why = "; ".join(p.message for p in exc.problems) or f"got {raw!r}"
+        raise InputError(
+            Problem(name, f"must be start:stop:step or a list of speeds: {why}")
+        ) from None
 
 
 def normalize_settings(

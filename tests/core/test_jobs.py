@@ -147,3 +147,15 @@ def test_layout_counts_must_be_whole(long_span):
     with pytest.raises(InputError) as info:
         run_job("layout", long_span, LayoutRequest(counts="5,7.5"))
     assert info.value.paths == ["control.layout_counts"]
+
+
+def test_one_speed_list_rule_for_ranges_and_lists():
+    from core.session import speed_list
+
+    assert speed_list("control.speeds", "50:54:2") == [50, 52, 54]
+    assert speed_list("control.speeds", [54, 50, 54]) == [50, 54]
+    assert speed_list("analysis.speeds", [0.0, 10.0]) == [0.0, 10.0]
+    for raw, positive in (([0.0], True), ([1001.0], False), ([float("inf")], False), ([], False)):
+        with pytest.raises(InputError) as info:
+            speed_list("control.speeds", raw, positive=positive, name="speeds")
+        assert info.value.paths == ["speeds"]
