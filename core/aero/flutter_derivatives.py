@@ -303,8 +303,9 @@ def thin_plate(K: ArrayLike) -> FlutterDerivatives:
 
 #: Derivatives whose sign is the same for the thin plate at every K and for
 #: nearly every deck tested (heave damping H1* < 0, steady lift H3* < 0,
-#: A1* > 0, torsional damping A2* < 0, steady moment A3* > 0). H2*, H4*, A4*
-#: change sign with K even for the plate, so they say nothing about conventions.
+#: A1* > 0, torsional damping A2* < 0, steady moment A3* > 0). H2* and H4*
+#: change sign with K even for the plate, and the small A4* is left out too, so
+#: these three say nothing about conventions.
 _ROBUST = ("H1", "H3", "A1", "A2", "A3")
 
 #: Which load and which motion each derivative couples: (load, motion).
