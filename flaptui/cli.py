@@ -84,18 +84,23 @@ def flag(field: str) -> str:
     return FLAG_NAMES.get(field, "--" + field.replace("_", "-"))
 
 
-def flag_problem(problem: Problem, request: type[Request] | None) -> str:
-    """A problem in the words of this command: the flag, then the session key it set."""
+def flag_problem(problem: Problem, request: Request | None) -> str:
+    """A problem in the words of this command: the flag, then the session key it set.
+
+    Only the command's given options are named; a problem with a key the
+    user set otherwise (``--set``, the session file) is shown with its key.
+    """
     if request is not None:
+        given = request.given()
         if problem.path in {f.name for f in dataclasses.fields(request)}:
             return f"{flag(problem.path)}: {problem.message}"
-        field = request.field_of_key(problem.path)
-        if field is not None:
+        field = type(request).field_of_key(problem.path)
+        if field in given:
             return f"{flag(field)} ({problem.path}): {problem.message}"
     return str(problem)
 
 
-def guarded(work: Callable[[], T], request: type[Request] | None = None) -> T:
+def guarded(work: Callable[[], T], request: Request | None = None) -> T:
     """Run `work`, turning engine errors into messages and exit codes.
 
     Problems with a session key or a request field set by one of the
@@ -129,10 +134,9 @@ def print_json(data: Any) -> None:
 def run(name: str, params: Session, request: Request, *, bar: bool = True) -> Any:
     """Run a job of the registry with a progress bar; errors become exit codes."""
     if not bar:
-        return guarded(lambda: run_job(name, params, request), type(request))
+        return guarded(lambda: run_job(name, params, request), request)
     return guarded(
-        lambda: with_progress(lambda p: run_job(name, params, request, progress=p)),
-        type(request),
+        lambda: with_progress(lambda p: run_job(name, params, request, progress=p)), request
     )
 
 
@@ -410,6 +414,10 @@ FlapsOpt = Annotated[
 CoverageOpt = Annotated[
     float | None, typer.Option(help="Fraction of the main span fitted with flaps.")
 ]
+GammaFactorOpt = Annotated[
+    float | None,
+    typer.Option(help="Design level gamma = factor * gamma_min (default control.gamma_factor)."),
+]
 OrderOpt = Annotated[
     str | None,
     typer.Option(
@@ -437,9 +445,7 @@ def robust(
     design: DesignOpt = None,
     flaps: FlapsOpt = None,
     coverage: CoverageOpt = None,
-    gamma_factor: Annotated[
-        float | None, typer.Option(help="gamma = factor * gamma_min (default 1.1).")
-    ] = None,
+    gamma_factor: GammaFactorOpt = None,
     order: OrderOpt = None,
     speeds: Annotated[
         str | None, typer.Option(help="start:stop:step (m/s), stop included.")
@@ -509,9 +515,7 @@ def controller(
     design: DesignOpt = None,
     flaps: FlapsOpt = None,
     coverage: CoverageOpt = None,
-    gamma_factor: Annotated[
-        float | None, typer.Option(help="gamma = factor * gamma_min (default 1.1).")
-    ] = None,
+    gamma_factor: GammaFactorOpt = None,
     order: OrderOpt = None,
     json_out: JsonOpt = False,
     plot: PlotOpt = True,
@@ -560,9 +564,7 @@ def layout(
     design: Annotated[
         str | None, typer.Option(help="fe | diagonal (default control.layout_design, fe).")
     ] = None,
-    gamma_factor: Annotated[
-        float | None, typer.Option(help="gamma = factor * gamma_min (default 1.1).")
-    ] = None,
+    gamma_factor: GammaFactorOpt = None,
     order: OrderOpt = None,
     json_out: JsonOpt = False,
     plot: PlotOpt = True,
@@ -606,22 +608,28 @@ def layout(
 def simulate(
     session: SessionArg,
     speed: Annotated[
-        float | None, typer.Option(help="Wind speed (m/s; default the first simulation.speeds).")
+        float | None,
+        typer.Option(help="Wind speed (m/s); default every speed of simulation.speeds."),
     ] = None,
     design: Annotated[
-        str | None,
-        typer.Option(help="section | diagonal | fe (default simulation.design, fe)."),
+        str | None, typer.Option(help="fe | diagonal (default simulation.design, fe).")
     ] = None,
     flaps: FlapsOpt = None,
     coverage: CoverageOpt = None,
     order: OrderOpt = None,
     duration: Annotated[float | None, typer.Option(help="Simulated time (s).")] = None,
     json_out: JsonOpt = False,
-    csv: Annotated[str | None, typer.Option(help="Write the histories to CSV.")] = None,
+    csv: Annotated[
+        str | None, typer.Option(help="Write the histories to CSV (one speed).")
+    ] = None,
     plot: PlotOpt = True,
     set_: SetOpt = None,
 ) -> None:
-    """Open- and closed-loop response from an initial twist (2 deg at mid-span)."""
+    """Open- and closed-loop response from an initial twist (2 deg at mid-span).
+
+    With --speed the JSON is that run's; without, ``{"speeds", "runs"}`` over
+    simulation.speeds.
+    """
     params = open_session(session, set_)
     request = SimulationRequest(
         speeds=None if speed is None else [speed],
@@ -631,28 +639,30 @@ def simulate(
         order=order_value(order),
         duration=duration,
     )
-    if speed is None:  # one run, as before: the first of simulation.speeds
-        request = dataclasses.replace(request, speeds=[params.simulation.speeds[0]])
-    data = run("simulation", params, request).to_dict()["runs"][0]
+    if csv and speed is None and len(params.simulation.speeds) != 1:
+        raise fail("--csv: give one --speed (the file holds one run)", 2)
+    result = run("simulation", params, request).to_dict()
+    runs = result["runs"]
     if csv:
-        guarded(lambda: write_histories_csv(data, csv))
+        guarded(lambda: write_histories_csv(runs[0], csv))
     if json_out:
-        print_json(data)
+        print_json(runs[0] if speed is not None else result)
         return
-    for warning in data["warnings"]:
-        err.print(f"[yellow]warning:[/] {warning}", highlight=False)
-    out.print(
-        f"{params.name}: {data['design']} controller of order {data['controller_order']} at "
-        f"{data['speed']:g} m/s (gamma {words_gamma(data['gamma'])}); largest flap angle "
-        f"{data['flap_max_deg_overall']:.2f} deg",
-        highlight=False,
-    )
-    for key, value in (data.get("rates") or {}).items():
-        out.print(f"  {key}: {value}", highlight=False)
-    if plot:
-        show_figure(plots.time_histories, data, "pitch_mid_deg")
-        show_figure(plots.time_histories, data, "heave_mid")
-        show_figure(plots.flap_histories, data)
+    for data in runs:
+        for warning in data["warnings"]:
+            err.print(Text.assemble(("warning:", "yellow"), " ", warning), highlight=False)
+        out.print(
+            f"{params.name}: {data['design']} controller of order {data['controller_order']} "
+            f"at {data['speed']:g} m/s (gamma {words_gamma(data['gamma'])}); largest flap "
+            f"angle {data['flap_max_deg_overall']:.2f} deg",
+            highlight=False,
+        )
+        for key, value in (data.get("rates") or {}).items():
+            out.print(f"  {key}: {value}", highlight=False)
+        if plot:
+            show_figure(plots.time_histories, data, "pitch_mid_deg")
+            show_figure(plots.time_histories, data, "heave_mid")
+            show_figure(plots.flap_histories, data)
 
 
 def write_histories_csv(data: dict, path: str) -> None:
@@ -709,11 +719,12 @@ def study(
     import signal
     import threading
 
-    from core.session import resolve_session_path
+    from core.session import apply_overrides, read_session_data
     from core.study import default_results_path
 
-    params = open_session(session, set_)
-    path = guarded(lambda: resolve_session_path(session))
+    # Raw data: a base that only becomes valid through --vary is a study too.
+    data, path = guarded(lambda: read_session_data(session))
+    base = guarded(lambda: apply_overrides(data, set_ or ()))
     target = out_file or str(default_results_path(path))
     request = StudyRequest(
         varies=tuple(vary or ()),
@@ -730,9 +741,9 @@ def study(
     try:
         result = guarded(
             lambda: with_progress(
-                lambda p: run_job("study", params, request, progress=p, cancel=cancel)
+                lambda p: run_job("study", base, request, progress=p, cancel=cancel)
             ),
-            StudyRequest,
+            request,
         )
     finally:
         signal.signal(signal.SIGINT, previous)

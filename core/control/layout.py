@@ -158,7 +158,7 @@ def layout_study(
     *,
     speeds: Sequence[float] | None = None,
     target_gamma: float | None = None,
-    design: str = "fe",
+    design: str | None = None,
     gamma_factor: float | None = None,
     order: int | None = None,
     progress: Progress | None = None,
@@ -178,8 +178,8 @@ def layout_study(
         Robustness target (> 1, checked as ``control.target_gamma``); default
         ``control.target_gamma``.
     design
-        ``"fe"`` (default) or ``"diagonal"``, checked as
-        ``control.layout_design``.
+        ``"fe"`` or ``"diagonal"``, checked as ``control.layout_design``;
+        default ``control.layout_design``.
     gamma_factor, order
         As in `robust_sweep`; with ``order`` the reduced controller's index
         is the one judged.
@@ -187,14 +187,18 @@ def layout_study(
         ``progress(done, total, text)`` after every design; ``cancel`` is
         checked between designs.
     """
-    design = check_key("control.layout_design", design)
+    design = (
+        session.control.layout_design
+        if design is None
+        else check_key("control.layout_design", design)
+    )
     target = (
         session.control.target_gamma
         if target_gamma is None
         else check_key("control.target_gamma", target_gamma)
     )
     if not counts:
-        raise InputError(Problem("flaps.count", "no flap counts given"))
+        raise InputError(Problem("control.layout_counts", "no flap counts given"))
     requests = [
         design_request(session, design=design, flaps=c, gamma_factor=gamma_factor, order=order)
         for c in counts

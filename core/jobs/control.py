@@ -24,7 +24,7 @@ from core.session import Session, Spec
 
 
 @dataclass(frozen=True, kw_only=True)
-class DesignRequest(Request):
+class DesignChoices(Request):
     """The design choices shared by every control job."""
 
     flaps: int | None = option(
@@ -37,13 +37,22 @@ class DesignRequest(Request):
     exclusive = (("flaps", "coverage"),)
 
 
-def _choices(s: Session, design: str) -> dict[str, Any]:
-    """The engine's design arguments, every one resolved from the session `s`."""
-    return {"design": design, "gamma_factor": s.control.gamma_factor, "order": s.control.order}
+def _choices(s: Session, design: str, request: DesignChoices | None = None) -> dict[str, Any]:
+    """The engine's design arguments, every one resolved from the session `s`.
+
+    A flap count or coverage the request gave is passed on as well (it is
+    already in `s`), so the engine can say when a design does not use it.
+    """
+    out = {"design": design, "gamma_factor": s.control.gamma_factor, "order": s.control.order}
+    if request is not None and request.flaps is not None:
+        out["flaps"] = s.flaps.count
+    if request is not None and request.coverage is not None:
+        out["coverage"] = s.flaps.coverage
+    return out
 
 
 @dataclass(frozen=True, kw_only=True)
-class RobustRequest(DesignRequest):
+class RobustRequest(DesignChoices):
     """Glover-McFarlane designs over wind speed (`flaptui robust`, F9)."""
 
     design: str | None = option(key="control.design", doc="section | diagonal | fe")
@@ -69,12 +78,12 @@ def robust(
         export_dir=resolved.options["export_dir"],
         progress=progress,
         cancel=cancel,
-        **_choices(s, s.control.design),
+        **_choices(s, s.control.design, request),
     )
 
 
 @dataclass(frozen=True, kw_only=True)
-class ControllerRequest(DesignRequest):
+class ControllerRequest(DesignChoices):
     """The controller at one speed: magnitude map and main entries (paper Figs 17-18)."""
 
     design: str | None = option(key="control.design", doc="section | diagonal | fe")
@@ -101,7 +110,7 @@ def controller(
 
     s = request.resolve(session).session
     speed = s.control.plant_speed
-    designed = design_controller(s, speed, **_choices(s, s.control.design))
+    designed = design_controller(s, speed, **_choices(s, s.control.design, request))
     response = controller_frequency_response(designed, np.geomspace(1e-2, 1e2, 300))
     return ControllerResult(
         {
@@ -127,6 +136,8 @@ class LayoutRequest(Request):
 
 def _counts(s: Session) -> list[int]:
     counts = s.control.layout_counts
+    if not counts:
+        raise InputError(Problem("control.layout_counts", "give at least one flap count"))
     if any(not float(c).is_integer() for c in counts):
         raise InputError(
             Problem("control.layout_counts", f"must be whole flap counts, got {list(counts)}")
@@ -155,7 +166,7 @@ def layout(
 
 
 @dataclass(frozen=True, kw_only=True)
-class SimulationRequest(DesignRequest):
+class SimulationRequest(DesignChoices):
     """Open- and closed-loop response from an initial twist (`flaptui simulate`, F10)."""
 
     speeds: str | None = option(key="simulation.speeds", doc="wind speeds (m/s)")
@@ -184,12 +195,13 @@ def simulation(
 
     s = request.resolve(session).session
     speeds = [float(u) for u in s.simulation.speeds]
+    if not speeds:
+        raise InputError(Problem("simulation.speeds", "give at least one wind speed"))
+    choices = _choices(s, s.simulation.design, request)
     runs = []
     for i, speed in enumerate(speeds):
         check_cancel(cancel)
-        runs.append(
-            simulate(s, speed, duration=s.simulation.duration, **_choices(s, s.simulation.design))
-        )
+        runs.append(simulate(s, speed, duration=s.simulation.duration, **choices))
         if progress is not None:
             progress(i + 1, len(speeds), f"U = {speed:g} m/s")
     return SimulationsResult(speeds=speeds, runs=runs)

@@ -69,6 +69,7 @@ JOBS: dict[str, Job] = {
             "Flap plant at control.plant_speed",
             analyses.PlantRequest,
             analyses.plant,
+            verb="Build",
         ),
         Job(
             "robust",
@@ -132,6 +133,8 @@ def run_job(
     cancel: threading.Event | None = None,
 ) -> Any:
     """Run job `name` on a validated `session`; the result has ``to_dict()``.
+
+    (The study job also takes raw session data: `core.jobs.study`.)
 
     `request` defaults to the job's empty request (everything from the
     session).  Raises `InputError` (naming session keys or request fields),

@@ -15,7 +15,7 @@ from typing import Any
 from core.jobs.analyses import ModesRequest, StabilityRequest, modes, stability
 from core.jobs.request import Request, option
 from core.progress import Progress
-from core.session import Session, Spec
+from core.session import Session, Spec, keep_origin
 
 _RUNNERS = {"modes": (modes, ModesRequest), "stability": (stability, StabilityRequest)}
 
@@ -59,8 +59,5 @@ def report(
         outcome = run(s, make(), progress=progress, cancel=cancel)
         results[kind] = result_record(s, kind, outcome.to_dict())
         computed.append(kind)
-    updated = dataclasses.replace(s, results=results)
-    origin = getattr(s, "_origin", None)
-    if origin is not None:
-        object.__setattr__(updated, "_origin", origin)
+    updated = keep_origin(s, dataclasses.replace(s, results=results))
     return ReportResult(session=updated, computed=computed)

@@ -22,7 +22,15 @@ from collections.abc import Mapping
 from typing import Any, ClassVar
 
 from core.errors import InputError, Problem
-from core.session import Session, Spec, check_field, resolve_block_type, with_values
+from core.session import (
+    Session,
+    Spec,
+    check_field,
+    check_value,
+    resolve_block_type,
+    type_text,
+    with_values,
+)
 
 
 def option(
@@ -43,24 +51,12 @@ def option(
     return dataclasses.field(default=None, metadata=meta)
 
 
-def _typed(value: Any, target: Any) -> Any:
-    """Text (from a command line or a form) typed by the key's kind; else unchanged."""
-    if (
-        isinstance(value, str)
-        and isinstance(target, Spec)
-        and target.kind not in ("str", "choice")
-    ):
-        return target.parse_text(value)
-    return value
-
-
 @dataclasses.dataclass(frozen=True)
 class Resolved:
     """A request checked against a session: the session with the request's keys set."""
 
     session: Session
-    options: dict[str, Any]
-    keys: dict[str, str]  # session key -> request field that set it
+    options: dict[str, Any]  # the fields with no session key, checked (None: not given)
 
 
 @dataclasses.dataclass(frozen=True, kw_only=True)
@@ -69,6 +65,15 @@ class Request:
 
     #: Pairs of fields that may not both be given.
     exclusive: ClassVar[tuple[tuple[str, str], ...]] = ()
+
+    def __init_subclass__(cls, **kwargs: Any) -> None:
+        super().__init_subclass__(**kwargs)
+        # A misspelt key fails when the request is declared, not when it runs.
+        for f in cls.__dict__.values():
+            meta = getattr(f, "metadata", None) or {}
+            for key in (meta.get("key"), *meta.get("also", ())):
+                if key is not None and resolve_block_type(key) is None:
+                    raise TypeError(f"{cls.__name__}: {key!r} is not a session key")
 
     @classmethod
     def fields(cls) -> dict[str, dict[str, Any]]:
@@ -88,33 +93,45 @@ class Request:
         """The fields that were given (not ``None``)."""
         return {n: getattr(self, n) for n in self.fields() if getattr(self, n) is not None}
 
-    def resolve(self, session: Session) -> Resolved:
-        """Check every field and apply the session keys; `InputError` lists all problems."""
+    def check(self) -> tuple[dict[str, Any], dict[str, Any]]:
+        """Check each given value on its own; ``(session values by key, options)``.
+
+        `InputError` lists every bad value at once.  What involves other
+        keys of the session is left to `resolve`.
+        """
         given = self.given()
-        problems: list[Problem] = []
-        for a, b in self.exclusive:
-            if a in given and b in given:
-                problems.append(Problem(b, f"give {a} or {b}, not both"))
+        problems = [
+            Problem(b, f"{a} and {b} exclude each other: give one")
+            for a, b in self.exclusive
+            if a in given and b in given
+        ]
         values: dict[str, Any] = {}
-        keys: dict[str, str] = {}
         options: dict[str, Any] = {}
         for name, meta in self.fields().items():
-            if name not in given:
-                if meta["spec"] is not None:
-                    options[name] = None
-                continue
-            value = given[name]
-            if meta["key"] is None:
-                try:
-                    options[name] = check_field(name, meta["spec"], _typed(value, meta["spec"]))
-                except InputError as exc:
-                    problems.extend(exc.problems)
-                continue
-            key = meta["key"]
-            values[key] = _typed(value, resolve_block_type(key))
-            keys[key] = name
-            for other, fixed in meta["also"].items():
-                values.setdefault(other, fixed)
+            value = given.get(name)
+            key, spec = meta["key"], meta["spec"]
+            try:
+                if key is None:
+                    if isinstance(value, str):
+                        value = spec.parse_text(value)
+                    options[name] = None if value is None else check_field(name, spec, value)
+                elif name in given:
+                    value = type_text(key, value) if isinstance(value, str) else value
+                    check_value(key, value)
+                    values[key] = value
+                    for other, fixed in meta["also"].items():
+                        values.setdefault(other, fixed)
+            except InputError as exc:
+                problems.extend(exc.problems)
         if problems:
             raise InputError(problems)
-        return Resolved(session=with_values(session, values), options=options, keys=keys)
+        return values, options
+
+    def resolve(self, session: Session) -> Resolved:
+        """Check every field and apply the session keys to a copy of `session`.
+
+        Each value is checked on its own first (`check`), then the session
+        with the values set is validated as a whole; problems name the keys.
+        """
+        values, options = self.check()
+        return Resolved(session=with_values(session, values), options=options)

@@ -10,12 +10,14 @@ app run the same designs.
 from __future__ import annotations
 
 import threading
+from collections.abc import Mapping
 from dataclasses import dataclass, field
+from typing import Any
 
 from core.errors import InputError, Problem
 from core.jobs.request import Request, option
 from core.progress import Progress
-from core.session import Session, Spec
+from core.session import Session, Spec, validate
 
 #: Request fields passed to the study engine as its settings.
 STUDY_SETTINGS = ("design", "speeds", "target_gamma")
@@ -43,16 +45,32 @@ class StudyRequest(Request):
     )
 
 
+def _base(session: Session | Mapping[str, Any], request: StudyRequest) -> tuple[dict, dict]:
+    """The base session as plain data, and the request's checked options.
+
+    The base may be raw session data that only becomes valid through the
+    variations (``--vary analysis.mode_count=4,6`` on a base without it):
+    then each setting is checked by its own session key alone.  Valid data
+    is used in its validated form, so both faces give the same study.
+    """
+    if isinstance(session, Mapping):
+        try:
+            session = validate(dict(session))
+        except InputError:
+            return dict(session), request.check()[1]
+    return session.to_dict(), request.resolve(session).options
+
+
 def study(
-    session: Session,
+    session: Session | Mapping[str, Any],
     request: StudyRequest,
     progress: Progress | None = None,
     cancel: threading.Event | None = None,
 ):
+    """Run the study's grid; `session` may also be raw session data (see `_base`)."""
     from core.study import run_study
 
-    resolved = request.resolve(session)  # every setting checked by its session key
-    o = resolved.options
+    base, o = _base(session, request)
     if not request.varies:
         raise InputError(Problem("varies", "give at least one KEY=V1,V2,... to vary"))
     if o["out_path"] is None:
@@ -71,7 +89,6 @@ def study(
         "progress": study_progress,
         "cancel": cancel,
     }
-    base = session.to_dict()
     if not o["threads"]:
         return run_study(
             base,

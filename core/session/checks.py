@@ -15,7 +15,7 @@ from collections.abc import Mapping, Sequence
 from typing import Any
 
 from core.errors import InputError, Problem
-from core.session.files import set_path
+from core.session.files import keep_origin, set_path
 from core.session.schema import resolve_block_type
 from core.session.session import Session, validate
 from core.session.spec import Params, Spec
@@ -42,6 +42,24 @@ def key_spec(key: str) -> Spec:
 def check_key(key: str, value: Any) -> Any:
     """``value`` checked and converted as the session key ``key`` would be."""
     return check_field(key, key_spec(key), value)
+
+
+def check_value(key: str, value: Any) -> None:
+    """Check ``value`` for the session key or block ``key`` on its own (`InputError`).
+
+    A leaf is checked by its `Spec`, a block (a speed range) by its fields
+    and cross-checks; what involves other keys is left to `with_values`.
+    """
+    target = resolve_block_type(key)
+    if isinstance(target, Spec):
+        check_field(key, target, value)
+        return
+    if not (isinstance(target, type) and issubclass(target, Params)):
+        raise InputError(Problem(key, "unknown key (see `flaptui schema`)"))
+    problems: list[Problem] = []
+    target.from_dict(target.coerce(value), problems)
+    if problems:
+        raise InputError(problems)
 
 
 def speed_range(key: str, raw: Any) -> list[float]:
@@ -98,8 +116,4 @@ def with_values(session: Session, values: Mapping[str, Any]) -> Session:
     data = copy.deepcopy(session.to_dict())
     for key, value in values.items():
         set_path(data, key, value)
-    updated = validate(data)
-    origin = getattr(session, "_origin", None)
-    if origin is not None:
-        object.__setattr__(updated, "_origin", origin)
-    return updated
+    return keep_origin(session, validate(data))

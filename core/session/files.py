@@ -125,6 +125,14 @@ def set_origin(session: Session, folder: Path) -> None:
     object.__setattr__(session, "_origin", Path(folder))
 
 
+def keep_origin(source: Session, copy: Session) -> Session:
+    """`copy` (made from `source`) with the folder `source` resolves relative paths in."""
+    origin = getattr(source, "_origin", None)
+    if origin is not None:
+        set_origin(copy, origin)
+    return copy
+
+
 def resolve_relative(session: Session, path: str) -> Path:
     """A path from the session, relative to the session's folder if it has one."""
     candidate = Path(path).expanduser()
@@ -134,28 +142,37 @@ def resolve_relative(session: Session, path: str) -> Path:
     return candidate
 
 
-def parse_override(text: str) -> tuple[str, Any]:
-    """Split ``key=value`` and type the value by the schema of ``key``."""
-    if "=" not in text:
-        raise InputError(Problem(text, "override must look like dotted.key=value"))
-    key, _, value = text.partition("=")
-    key = key.strip()
+def type_text(key: str, text: str) -> Any:
+    """Text given for session key ``key`` (a flag, ``--set``, a form) as its JSON-like value.
+
+    The key's kind decides the type (``"-1"`` becomes ``-1.0``, ``"none"``
+    null for a nullable key, ``"0:100:1"`` a speed range); the value is
+    checked afterwards, by the key's own rules.
+    """
     target = resolve_block_type(key)
     if target is None:
         raise InputError(Problem(key, "unknown key (see `flaptui schema`)"))
     if isinstance(target, Spec):
-        return key, target.parse_text(value)
+        return target.parse_text(text)
     if isinstance(target, type) and issubclass(target, Params):
-        coerced = target.coerce(value.strip())
+        coerced = target.coerce(text.strip())
         if isinstance(coerced, str):
             try:
                 coerced = json.loads(coerced)
             except ValueError:
-                raise InputError(
-                    Problem(key, f"expects an object (JSON), got {value.strip()!r}")
-                ) from None
-        return key, coerced
+                form = target.shorthand or "an object (JSON)"
+                raise InputError(Problem(key, f"expects {form}, got {text.strip()!r}")) from None
+        return coerced
     raise InputError(Problem(key, "cannot be set from the command line"))
+
+
+def parse_override(text: str) -> tuple[str, Any]:
+    """Split ``key=value`` and type the value by the schema of ``key`` (`type_text`)."""
+    if "=" not in text:
+        raise InputError(Problem(text, "override must look like dotted.key=value"))
+    key, _, value = text.partition("=")
+    key = key.strip()
+    return key, type_text(key, value)
 
 
 def apply_overrides(data: dict[str, Any], overrides: Iterable[str]) -> dict[str, Any]:

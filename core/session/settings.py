@@ -18,6 +18,7 @@ class SpeedRange(Params):
     """An inclusive range of wind speeds, start:stop:step."""
 
     path: ClassVar[str] = "analysis.speeds"
+    shorthand: ClassVar[str] = "start:stop:step (m/s)"
 
     start: float = param(0.0, kind="float", unit="m/s", doc="first wind speed", ge=0)
     stop: float = param(100.0, kind="float", unit="m/s", doc="last wind speed", ge=0, le=1000)
@@ -193,13 +194,13 @@ class Simulation(Params):
     path: ClassVar[str] = "simulation"
 
     speeds: tuple[float, ...] = param(
-        (55.0, 62.0, 70.0, 77.0), kind="floats", unit="m/s", doc="wind speeds simulated", ge=0
+        (55.0, 62.0, 70.0, 77.0), kind="floats", unit="m/s", doc="wind speeds simulated", gt=0
     )
     design: str = param(
         "fe",
         kind="choice",
-        choices=("section", "diagonal", "fe"),
-        doc="controller design closed around the bridge in the simulation",
+        choices=("fe", "diagonal"),
+        doc="controller design closed around the bridge in the simulation (a bridge design)",
     )
     duration: float = param(60.0, kind="float", unit="s", doc="simulated time", gt=0, le=3600)
     time_step: float = param(0.05, kind="float", unit="s", doc="output time step", gt=0, le=10)

@@ -203,6 +203,8 @@ class Params:
     """Base of every parameter block: validates itself on construction."""
 
     path: ClassVar[str] = ""
+    #: Text form the block also accepts (``"start:stop:step"``), for messages.
+    shorthand: ClassVar[str] = ""
 
     def __post_init__(self) -> None:
         problems: list[Problem] = []

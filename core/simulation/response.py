@@ -43,9 +43,9 @@ import numpy as np
 import scipy.linalg as sla
 from numpy.typing import NDArray
 
-from core.control import DesignedController, closed_loop, design_controller, design_request
+from core.control import DesignedController, closed_loop, design_at, design_request
 from core.errors import InputError, NumericalError, Problem
-from core.plant import Plant, plant_equations
+from core.plant import Plant, check_speed, plant_equations
 from core.session import Session, check_key
 from core.simulation.deck import ModalDeck, initial_modal_twist
 from core.simulation.results import LoopHistory, SimulationResult
@@ -219,7 +219,7 @@ def simulate(
     session: Session,
     speed: float,
     *,
-    design: str = "fe",
+    design: str | None = None,
     flaps: int | None = None,
     coverage: float | None = None,
     order: int | None = None,
@@ -238,11 +238,12 @@ def simulate(
         Wind speed (m/s), > 0.
     design
         ``"fe"`` or ``"diagonal"``: how the controller is designed at
-        ``speed`` (as `core.control.design_controller`).
+        ``speed`` (as `core.control.design_controller`); default
+        ``simulation.design``.
     flaps, coverage
         Flapped-element count or main-span fraction; default the session's.
     order
-        Reduced controller order; default ``control.order``; 0 = full.
+        Reduced controller order; default ``control.order`` (null: the full controller).
     gamma_factor
         Default ``control.gamma_factor``.
     duration, time_step
@@ -259,18 +260,13 @@ def simulate(
     ------
     InputError
         A bad request, naming the key (``simulation.duration``, ...;
-        ``control.design`` for the section design, which has no bridge).
+        ``simulation.design`` for a design that is not a bridge design).
     NumericalError
         No controller at this speed (synthesis failure).
     """
-    if design not in ("fe", "diagonal"):
-        raise InputError(
-            Problem(
-                "control.design",
-                f"a bridge simulation needs 'fe' or 'diagonal' (the section design is "
-                f"applied to the bridge as 'diagonal'), got {design!r}",
-            )
-        )
+    design = (
+        session.simulation.design if design is None else check_key("simulation.design", design)
+    )
     d, dt, twist = _settings(session, duration, time_step, twist_deg)
     start = time.perf_counter()
     request = design_request(
@@ -281,15 +277,7 @@ def simulate(
         gamma_factor=gamma_factor,
         order=order,
     )
-    designed = design_controller(
-        session,
-        speed,
-        design=design,
-        flaps=flaps,
-        coverage=coverage,
-        gamma_factor=gamma_factor,
-        order=request.order,
-    )
+    designed = design_at(session, request, check_speed(speed))
     design_s = time.perf_counter() - start
     return _simulate(session, designed, request.flaps, d, dt, math.radians(twist), design_s)
 
@@ -310,7 +298,7 @@ def simulate_designed(
     """
     if designed.plant.model != "fe":
         raise InputError(
-            Problem("control.design", "a bridge simulation needs an 'fe' or 'diagonal' design")
+            Problem("designed", "a bridge simulation needs an 'fe' or 'diagonal' design")
         )
     d, dt, twist = _settings(session, duration, time_step, twist_deg)
     indices = [e.index for e in designed.plant.flapped_elements]

@@ -72,7 +72,6 @@ def test_speeds_are_checked_by_the_speed_range_block(long_span):
     assert speed_range("control.speeds", "47:65:3") == [47, 50, 53, 56, 59, 62, 65]
     resolved = RobustRequest(speeds="47:65:3").resolve(long_span)
     assert resolved.session.control.speeds.values() == [47, 50, 53, 56, 59, 62, 65]
-    assert resolved.keys == {"control.speeds": "speeds"}
 
 
 def test_text_is_typed_by_the_key_and_none_means_null(long_span):

@@ -139,7 +139,7 @@ def test_large_twist_warns_about_flap_angles(session, designed):
 @pytest.mark.parametrize(
     ("kwargs", "path"),
     [
-        ({"design": "section"}, "control.design"),
+        ({"design": "section"}, "simulation.design"),
         ({"duration": 0.0}, "simulation.duration"),
         ({"time_step": 0.0}, "simulation.time_step"),
         ({"duration": 10.0, "time_step": 20.0}, "simulation.time_step"),

@@ -116,8 +116,8 @@ async def test_layout(session):
 async def test_simulate(session):
     from_cli = run_cli("simulate", str(session))
     from_app = await run_app_job(session, "simulation")
-    assert from_app["speeds"] == [from_cli["speed"]]
-    assert comparable(from_cli) == comparable(from_app["runs"][0])
+    assert from_cli["speeds"] == from_app["speeds"] == SMALL[session.stem]["simulation"]["speeds"]
+    assert comparable(from_cli) == comparable(from_app)
 
 
 @pytest.mark.slow
