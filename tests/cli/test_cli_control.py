@@ -143,3 +143,12 @@ def test_controller_command():
         app, ["controller", "long-span-2400", "--speed", "56", "--design", "section", "--no-plot"]
     )
     assert text.exit_code == 0 and "positive feedback" in text.stdout
+
+
+def test_a_key_set_otherwise_is_not_blamed_on_a_flag():
+    bad = runner.invoke(
+        app, ["robust", "long-span-2400", "--set", "control.speeds.start=0", "--design", "fe"]
+    )
+    assert bad.exit_code == 2
+    assert "control.speeds" in bad.stderr and "--speeds" not in bad.stderr
+    assert "--design" not in bad.stderr

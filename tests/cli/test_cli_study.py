@@ -63,3 +63,29 @@ def test_study_bad_grid_exits_2_before_running(tmp_path):
     assert not (tmp_path / "x.jsonl").exists()
     result = runner.invoke(app, ["study", "great-belt", "--vary", "bridge.colour=1,2"])
     assert result.exit_code == 2 and "bridge.colour" in result.stderr
+
+
+def test_a_base_made_valid_by_the_variations_is_a_study(tmp_path):
+    """The base need not be valid alone: --vary may supply the value that makes it so."""
+    out = tmp_path / "m.jsonl"
+    args = ["study", "great-belt", "--set", "analysis.mode_count=0", "--out", str(out)]
+    args += ["--vary", "analysis.mode_count=4,6", "--design", "section", "--speeds", "70:70:1"]
+    result = runner.invoke(app, [*args, "--workers", "1", "--json"])
+    assert result.exit_code == 0, result.output
+    points = json.loads(result.stdout)["points"]
+    assert [p["status"] for p in points] == ["ok", "ok"]
+
+
+def test_study_settings_are_checked_by_their_keys(tmp_path):
+    base = ["study", "great-belt", "--vary", "flaps.count=5,7", "--out", str(tmp_path / "b")]
+    for args, words in (
+        (["--design", "wing"], "--design (control.design)"),
+        (["--target-gamma", "0.5"], "--target-gamma (control.target_gamma)"),
+        (["--speeds", "9:1:1"], "--speeds (control.speeds"),
+        (["--workers", "0"], "--workers"),
+    ):
+        result = runner.invoke(app, [*base, *args])
+        assert result.exit_code == 2, (args, result.output)
+        assert words in result.stderr, result.stderr
+    result = runner.invoke(app, ["study", "great-belt", "--out", str(tmp_path / "c")])
+    assert result.exit_code == 2 and "--vary" in result.stderr

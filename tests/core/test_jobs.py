@@ -158,3 +158,15 @@ def test_one_speed_list_rule_for_ranges_and_lists():
         with pytest.raises(InputError) as info:
             speed_list("control.speeds", raw, positive=positive, name="speeds")
         assert info.value.paths == ["speeds"]
+
+
+def test_a_misspelt_key_fails_when_the_request_is_declared():
+    from dataclasses import dataclass
+
+    from core.jobs import Request, option
+
+    with pytest.raises(TypeError, match=r"control\.gama_factor"):
+
+        @dataclass(frozen=True, kw_only=True)
+        class Broken(Request):
+            gamma_factor: float | None = option(key="control.gama_factor")
