@@ -44,9 +44,9 @@ def modes(
 class StabilityRequest(Request):
     """Flutter and divergence along a wind-speed sweep (`flaptui stability`, F6)."""
 
-    model: str | None = option(key="analysis.model", doc="section | fe")
-    theory: str | None = option(key="aero.theory", doc="thin-aerofoil | flutter-derivatives")
-    speeds: str | None = option(key="analysis.speeds", doc="start:stop:step (m/s)")
+    model: str | None = option(key="analysis.model", doc="model of the stability analysis")
+    theory: str | None = option(key="aero.theory", doc="aerodynamic theory")
+    speeds: str | None = option(key="analysis.speeds", doc="wind speeds")
     cross_check: bool | None = option(
         spec=Spec(kind="bool"), doc="p-k and modal-truncation checks of each speed (default true)"
     )
@@ -76,7 +76,7 @@ class PlantRequest(Request):
 
     speed: float | None = option(key="control.plant_speed", doc="wind speed (m/s)")
     model: str | None = option(
-        spec=Spec(kind="choice", choices=("fe", "section")), doc="fe (default) | section"
+        spec=Spec(kind="choice", choices=("fe", "section")), doc="plant model (default fe)"
     )
     input: str | None = option(
         spec=Spec(kind="str"), doc="input of the frequency response, name or index (default 0)"
@@ -84,7 +84,9 @@ class PlantRequest(Request):
     output: str | None = option(
         spec=Spec(kind="str"), doc="output of the frequency response, name or index (default 0)"
     )
-    export: str | None = option(spec=Spec(kind="str"), doc="write the plant to FILE.npz|.mat")
+    export: str | None = option(
+        spec=Spec(kind="str"), doc="write the plant to this .npz or .mat file"
+    )
 
 
 def _channel(text: str | None) -> str | int:

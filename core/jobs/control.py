@@ -55,8 +55,8 @@ def _choices(s: Session, design: str, request: DesignChoices | None = None) -> d
 class RobustRequest(DesignChoices):
     """Glover-McFarlane designs over wind speed (`flaptui robust`, F9)."""
 
-    design: str | None = option(key="control.design", doc="section | diagonal | fe")
-    speeds: str | None = option(key="control.speeds", doc="start:stop:step (m/s)")
+    design: str | None = option(key="control.design", doc="controller design")
+    speeds: str | None = option(key="control.speeds", doc="wind speeds")
     export_dir: str | None = option(
         spec=Spec(kind="str"), doc="folder for the plant and controller files"
     )
@@ -86,7 +86,7 @@ def robust(
 class ControllerRequest(DesignChoices):
     """The controller at one speed: magnitude map and main entries (paper Figs 17-18)."""
 
-    design: str | None = option(key="control.design", doc="section | diagonal | fe")
+    design: str | None = option(key="control.design", doc="controller design")
     speed: float | None = option(key="control.plant_speed", doc="wind speed (m/s)")
 
 
@@ -127,9 +127,11 @@ class LayoutRequest(Request):
     """Flap-layout study: the speed up to which each flap count keeps gamma below a target."""
 
     counts: str | None = option(key="control.layout_counts", doc="flap counts, e.g. 5,11,19")
-    speeds: str | None = option(key="control.speeds", doc="start:stop:step (m/s)")
+    speeds: str | None = option(key="control.speeds", doc="wind speeds")
     target_gamma: float | None = option(key="control.target_gamma", doc="robustness target")
-    design: str | None = option(key="control.layout_design", doc="fe | diagonal")
+    design: str | None = option(
+        key="control.layout_design", doc="controller design of the layout study"
+    )
     gamma_factor: float | None = option(key="control.gamma_factor", doc="gamma / gamma_min")
     order: int | str | None = option(key="control.order", doc="reduced order, or none")
 
@@ -170,7 +172,7 @@ class SimulationRequest(DesignChoices):
     """Open- and closed-loop response from an initial twist (`flaptui simulate`, F10)."""
 
     speeds: str | None = option(key="simulation.speeds", doc="wind speeds (m/s)")
-    design: str | None = option(key="simulation.design", doc="section | diagonal | fe")
+    design: str | None = option(key="simulation.design", doc="controller design")
     duration: float | None = option(key="simulation.duration", doc="simulated time (s)")
 
 

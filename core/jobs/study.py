@@ -30,8 +30,8 @@ class StudyRequest(Request):
     varies: tuple[str, ...] = field(
         default=()
     )  # "KEY=V1,V2,..." or "KEY=a:b:c", checked by the grid
-    design: str | None = option(key="control.design", doc="section | diagonal | fe")
-    speeds: str | None = option(key="control.speeds", doc="design speeds start:stop:step (m/s)")
+    design: str | None = option(key="control.design", doc="controller design")
+    speeds: str | None = option(key="control.speeds", doc="design speeds")
     target_gamma: float | None = option(key="control.target_gamma", doc="robustness target")
     out_path: str | None = option(spec=Spec(kind="str"), doc="results file (JSON lines)")
     workers: int | None = option(

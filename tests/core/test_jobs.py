@@ -170,3 +170,14 @@ def test_a_misspelt_key_fails_when_the_request_is_declared():
         @dataclass(frozen=True, kw_only=True)
         class Broken(Request):
             gamma_factor: float | None = option(key="control.gama_factor")
+
+
+def test_docs_hold_the_current_request_table():
+    from pathlib import Path
+
+    from core.jobs.reference import request_markdown
+
+    doc = Path(__file__).parents[2] / "docs" / "architecture.md"
+    assert request_markdown() in doc.read_text(), (
+        "docs/architecture.md is out of date: regenerate with `python -m core.jobs.reference`"
+    )
