@@ -80,11 +80,16 @@ FLAG_NAMES = {
 }
 
 
-def flag(field: str) -> str:
+def flag(field: str, flags: dict[str, str] | None = None) -> str:
+    """The option of a request field: this command's own name for it, else the usual one."""
+    if flags and field in flags:
+        return flags[field]
     return FLAG_NAMES.get(field, "--" + field.replace("_", "-"))
 
 
-def flag_problem(problem: Problem, request: Request | None) -> str:
+def flag_problem(
+    problem: Problem, request: Request | None, flags: dict[str, str] | None = None
+) -> str:
     """A problem in the words of this command: the flag, then the session key it set.
 
     Only the command's given options are named; a problem with a key the
@@ -93,14 +98,16 @@ def flag_problem(problem: Problem, request: Request | None) -> str:
     if request is not None:
         given = request.given()
         if problem.path in {f.name for f in dataclasses.fields(request)}:
-            return f"{flag(problem.path)}: {problem.message}"
+            return f"{flag(problem.path, flags)}: {problem.message}"
         field = type(request).field_of_key(problem.path)
         if field in given:
-            return f"{flag(field)} ({problem.path}): {problem.message}"
+            return f"{flag(field, flags)} ({problem.path}): {problem.message}"
     return str(problem)
 
 
-def guarded(work: Callable[[], T], request: Request | None = None) -> T:
+def guarded(
+    work: Callable[[], T], request: Request | None = None, flags: dict[str, str] | None = None
+) -> T:
     """Run `work`, turning engine errors into messages and exit codes.
 
     Problems with a session key or a request field set by one of the
@@ -109,7 +116,7 @@ def guarded(work: Callable[[], T], request: Request | None = None) -> T:
     try:
         return work()
     except InputError as exc:
-        raise fail("\n".join(flag_problem(p, request) for p in exc.problems), 2) from None
+        raise fail("\n".join(flag_problem(p, request, flags) for p in exc.problems), 2) from None
     except NumericalError as exc:
         raise fail(f"numerical failure: {exc}", 1) from None
     except Cancelled:
@@ -131,12 +138,25 @@ def print_json(data: Any) -> None:
     sys.stdout.write(json.dumps(data, indent=2, allow_nan=False) + "\n")
 
 
-def run(name: str, params: Session, request: Request, *, bar: bool = True) -> Any:
-    """Run a job of the registry with a progress bar; errors become exit codes."""
+def run(
+    name: str,
+    params: Session,
+    request: Request,
+    *,
+    bar: bool = True,
+    flags: dict[str, str] | None = None,
+) -> Any:
+    """Run a job of the registry with a progress bar; errors become exit codes.
+
+    ``flags`` names the options of this command that differ from the field
+    names (``simulate --speed`` sets the field ``speeds``).
+    """
     if not bar:
-        return guarded(lambda: run_job(name, params, request), request)
+        return guarded(lambda: run_job(name, params, request), request, flags)
     return guarded(
-        lambda: with_progress(lambda p: run_job(name, params, request, progress=p)), request
+        lambda: with_progress(lambda p: run_job(name, params, request, progress=p)),
+        request,
+        flags,
     )
 
 
@@ -641,7 +661,7 @@ def simulate(
     )
     if csv and speed is None and len(params.simulation.speeds) != 1:
         raise fail("--csv: give one --speed (the file holds one run)", 2)
-    result = run("simulation", params, request).to_dict()
+    result = run("simulation", params, request, flags={"speeds": "--speed"}).to_dict()
     runs = result["runs"]
     if csv:
         guarded(lambda: write_histories_csv(runs[0], csv))

@@ -152,3 +152,8 @@ def test_a_key_set_otherwise_is_not_blamed_on_a_flag():
     assert bad.exit_code == 2
     assert "control.speeds" in bad.stderr and "--speeds" not in bad.stderr
     assert "--design" not in bad.stderr
+
+
+def test_simulate_names_its_own_option():
+    bad = runner.invoke(app, ["simulate", "long-span-2400", "--speed", "-5", "--json"])
+    assert bad.exit_code == 2 and "--speed (simulation.speeds)" in bad.stderr
