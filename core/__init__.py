@@ -20,7 +20,7 @@ stage              what it holds
 `core.structure`   the Abdel-Ghaffar finite-element bridge and its modes
 `core.session`     the declared parameters, session files, validation
 base               `core.errors`, `core.progress`, `core.jsonsafe`,
-                   `core.version`
+                   `core.version`, `core.atomic` (atomic file writes)
 =================  ==========================================================
 
 Units, signs and the feedback convention are in ``docs/conventions.md``.

@@ -17,6 +17,7 @@ saving session files.
 The lowest stage: every other stage takes a validated `Session`.
 """
 
+from core.atomic import write_atomic, write_atomic_with
 from core.session.aerodynamics import Actuator, Aero, Flaps
 from core.session.bridge import GRAVITY, Bridge, Cables, Girder, Section, Supports
 from core.session.checks import (
@@ -43,8 +44,6 @@ from core.session.files import (
     set_origin,
     set_path,
     type_text,
-    write_atomic,
-    write_atomic_with,
 )
 from core.session.schema import json_schema, resolve_block_type
 from core.session.session import FORMAT_NAME, FORMAT_VERSION, Session, validate
