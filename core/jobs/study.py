@@ -39,6 +39,10 @@ class StudyRequest(Request):
     )
     scheduler: str | None = option(spec=Spec(kind="str"), doc="Dask scheduler address")
     resume: bool | None = option(spec=Spec(kind="bool"), doc="keep the finished points")
+    overwrite: bool | None = option(
+        spec=Spec(kind="bool"),
+        doc="start afresh over finished points (the old file is kept as a dated backup)",
+    )
     threads: bool | None = option(
         spec=Spec(kind="bool"),
         doc="local workers as threads of this process (for a host that cannot fork)",
@@ -86,6 +90,7 @@ def study(
     arguments = {
         "out_path": o["out_path"],
         "resume": bool(o["resume"]),
+        "overwrite": bool(o["overwrite"]),
         "progress": study_progress,
         "cancel": cancel,
     }
