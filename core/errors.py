@@ -44,3 +44,25 @@ class NumericalError(RuntimeError):
 
 class Cancelled(RuntimeError):
     """A long run stopped because its cancel event was set."""
+
+
+class WriteFailed(RuntimeError, OSError):
+    """The file was not written; the old one is intact.
+
+    Raised by the atomic writer (`core.atomic`) when the operating system
+    refuses the write (disk full, quota, read-only folder or file system):
+    the temporary file is removed and the previous file, if any, is left as
+    it was. The message is one line that names the path and the cause; the
+    faces report it with exit code 1. It is also an `OSError`, so callers
+    that already catch `OSError` around a write keep working.
+    """
+
+    def __init__(self, path: str, cause: str, existed: bool = True):
+        self.path = path
+        self.cause = cause
+        tail = "; the previous file is unchanged" if existed else ""
+        self.existed = existed
+        super().__init__(f"{path}: not written ({cause}){tail}")
+
+    def __reduce__(self):  # picklable (Dask workers send exceptions back)
+        return (type(self), (self.path, self.cause, self.existed))
