@@ -37,6 +37,46 @@ def canonical(value: Any) -> str:
     return json.dumps(value, sort_keys=True, separators=(",", ":"), allow_nan=False)
 
 
+def shown(value: Any, limit: int = 60) -> str:
+    """`canonical` text of a value for a message, cut to about ``limit`` characters."""
+    try:
+        text = canonical(value)
+    except (TypeError, ValueError, RecursionError):
+        text = repr(value)
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
+def value_problem(key: str, value: Any) -> Problem | None:
+    """Why a variation value cannot be part of a study: not finite, or not plain JSON data.
+
+    A fingerprint and a results record hold every value as JSON without NaN,
+    so NaN, infinities and objects JSON cannot write are refused here, with
+    the key, before a grid is built.
+    """
+
+    def finite(item: Any) -> bool:
+        if isinstance(item, float):
+            return math.isfinite(item)
+        if isinstance(item, list | tuple):
+            return all(finite(x) for x in item)
+        if isinstance(item, dict):
+            return all(finite(x) for x in item.values())
+        return True
+
+    try:
+        if not finite(value):
+            return Problem(key, f"values must be finite numbers, got {shown(value)}")
+    except RecursionError:
+        return Problem(key, "a value nested too deeply")
+    try:
+        canonical(value)
+    except (TypeError, ValueError, RecursionError):
+        return Problem(
+            key, f"a value must be plain data (numbers, text, lists), got {shown(value)}"
+        )
+    return None
+
+
 def vary_spec(key: str) -> Spec:
     """The `Spec` of a key that may be varied; `InputError` naming the key otherwise."""
     key = key.strip()
@@ -109,8 +149,9 @@ def parse_vary(text: str) -> Vary:
     Raises
     ------
     InputError
-        An unknown key, a block or fixed key, no values, a malformed range or
-        a value given twice, naming the key.
+        An unknown key, a block or fixed key, no values, a malformed range, a
+        value that is not finite (``nan``, ``inf``, ``1e999``) or a value given
+        twice, naming the key.
     """
     if "=" not in text:
         raise InputError(
@@ -133,6 +174,10 @@ def parse_vary(text: str) -> Vary:
             values.extend(_range_values(key, spec, item))
         else:
             values.append(spec.parse_text(item))
+    for raw in values:  # NaN, inf, 1e999: the records and fingerprints cannot hold them
+        problem = value_problem(key, raw)
+        if problem is not None:
+            raise InputError(problem)
     out: list[Any] = []
     seen: set[str] = set()
     for raw in values:
@@ -162,6 +207,10 @@ def normalize_varies(varies: Iterable[str | tuple[str, Sequence[Any]]]) -> list[
             values = list(raw)
             if not values:
                 raise InputError(Problem(key, "no values given"))
+            for value in values:
+                problem = value_problem(key, value)
+                if problem is not None:
+                    raise InputError(problem)
         if key in keys:
             raise InputError(Problem(key, "is varied twice; give all its values in one variation"))
         keys.add(key)
@@ -203,7 +252,7 @@ class Point:
         """``flaps.count=5, bridge.cables.stretch=shared`` (``base`` without variations)."""
         if not self.params:
             return "base"
-        return ", ".join(f"{k}={canonical(v)}" for k, v in self.params.items())
+        return ", ".join(f"{k}={shown(v)}" for k, v in self.params.items())
 
 
 def base_params_data(base_data: Mapping[str, Any]) -> dict[str, Any]:

@@ -1,10 +1,15 @@
 """Running a study: every point of the plan on Dask workers, or in a plain loop.
 
 `run_study` plans the study (`plan_study`: nothing runs unless every point is
-valid), keeps the records a resume may reuse, runs the other points and
-appends each record to the results file as it arrives.  Points run on a local
-Dask cluster (`local_cluster`) by default, on an existing scheduler, on a
-given client, or one after another in this process (``direct=True``).
+valid), refuses to start afresh over finished records unless told to
+(``resume`` keeps them, ``overwrite`` keeps the old file as a dated backup),
+keeps the records a resume may reuse (same fingerprint, same engine version),
+runs the other points and appends each record to the results file as it
+arrives.  Points run on a local Dask cluster (`local_cluster`) by default, on
+an existing scheduler (its address checked first, `scheduler_problem`), on a
+given client, or one after another in this process (``direct=True``).  A
+study whose workers all die stops after `WORKER_WAIT` seconds with what is
+done (``workers_lost``).
 
 Dask (``distributed``) is imported inside the functions that use it:
 importing `core.study` pulls in neither Dask nor ``click``.  Cluster use and
@@ -17,6 +22,7 @@ import contextlib
 import functools
 import logging
 import os
+import re
 import socket
 import threading
 import time
@@ -36,11 +42,21 @@ from core.study.store import (
     latest_records,
     placed,
     read_records,
+    survey,
 )
 
-#: How long to try to reach a scheduler, and to wait for its first worker (s).
+#: How long to try to reach a scheduler, and to wait for its first worker (s);
+#: a running study with no worker alive for `WORKER_WAIT` seconds stops.
 CONNECT_TIMEOUT = 10.0
 WORKER_WAIT = 60.0
+
+#: The protocols of a Dask address (``tcp://host:port``; a bare ``host:port`` is tcp).
+SCHEDULER_PROTOCOLS = ("tcp", "tls", "inproc", "ucx", "ws", "wss")
+_HOST = re.compile(r"[A-Za-z0-9_.-]+")
+_IPV6 = re.compile(r"[0-9A-Fa-f:.]+(%[A-Za-z0-9_.-]+)?")
+_PORT = re.compile(r"[0-9]{1,5}")
+_INPROC = re.compile(r"[\x21-\x7e]+")  # printable, no blank
+_ADDRESS_FORMS = "use tcp://host:port (or tls://host:port, inproc://..., host:port)"
 
 #: ``progress(done, running, failed, total)``: ``done`` counts every point with
 #: a record (ok or failed, resumed ones included), ``failed`` those that failed,
@@ -71,6 +87,138 @@ def local_cluster(workers: int, *, processes: bool = True) -> Any:
     )
 
 
+def scheduler_problem(address: Any) -> str | None:
+    """What is wrong with a scheduler address, or ``None`` when it has a Dask address's form.
+
+    Accepted: ``PROTOCOL://host:port`` (protocols `SCHEDULER_PROTOCOLS`; an
+    IPv6 host in brackets, ``tcp://[::1]:8786``), ``inproc://NAME`` and a bare
+    ``host:port`` (tcp).  The port is 1-65535; no blanks or control
+    characters anywhere.  Only the form is checked here, nothing is contacted.
+    """
+    if not isinstance(address, str):
+        return f"must be text like tcp://host:port, got {type(address).__name__}"
+    shown = repr(address if len(address) <= 80 else address[:77] + "...")
+    if not address.strip():
+        return f"is empty: {_ADDRESS_FORMS}"
+
+    def bad(why: str) -> str:
+        return f"{shown} is not a scheduler address ({why}): {_ADDRESS_FORMS}"
+
+    if not address.isprintable() or any(c.isspace() for c in address):
+        return bad("blank or control characters")
+    protocol, separator, rest = address.partition("://")
+    if not separator:
+        protocol, rest = "tcp", address
+    elif protocol not in SCHEDULER_PROTOCOLS:
+        return bad(f"unknown protocol {protocol!r}; known: {', '.join(SCHEDULER_PROTOCOLS)}")
+    if protocol == "inproc":
+        return None if _INPROC.fullmatch(rest) else bad("inproc:// needs a name")
+    if rest.startswith("["):
+        close = rest.find("]")
+        host = rest[1:close] if close > 0 else ""
+        if close < 0 or not _IPV6.fullmatch(host) or not rest[close + 1 :].startswith(":"):
+            return bad("an IPv6 host is [address]:port")
+        port = rest[close + 2 :]
+    else:
+        host, colon, port = rest.rpartition(":")
+        if not colon:
+            return bad("no port")
+        if not _HOST.fullmatch(host):
+            return bad("no host" if not host else f"bad host {host!r}")
+    if not _PORT.fullmatch(port) or not 1 <= int(port) <= 65535:
+        return bad(f"the port must be a number 1-65535, got {port!r}")
+    return None
+
+
+def _host_port(address: str) -> tuple[str, int] | None:
+    """Host and port of a well-formed TCP-based address (tcp, tls, ws, wss); else ``None``."""
+    protocol, separator, rest = address.partition("://")
+    if not separator:
+        protocol, rest = "tcp", address
+    if protocol not in ("tcp", "tls", "ws", "wss"):
+        return None
+    host, _, port = rest.rpartition(":")
+    return host.strip("[]"), int(port)
+
+
+def _probe(address: str) -> None:
+    """Open and close a TCP connection to the scheduler: a refused one or a bad host fails at once.
+
+    `distributed.Client` retries a refused connection until its timeout; this
+    probe gives the cause (``Connection refused``, an unknown host) without
+    the wait.  Only a host that does not answer takes `CONNECT_TIMEOUT`.
+    """
+    target = _host_port(address)
+    if target is None:
+        return
+    try:
+        with socket.create_connection(target, timeout=CONNECT_TIMEOUT):
+            pass
+    except OSError as exc:
+        cause = exc.strerror or str(exc) or type(exc).__name__
+        if isinstance(exc, TimeoutError):
+            cause = f"no answer within {CONNECT_TIMEOUT:g} s"
+        raise InputError(
+            Problem(
+                "scheduler",
+                f"cannot connect to {address}: {cause} (is a Dask scheduler running there?)",
+            )
+        ) from None
+
+
+def cores_note(workers: int, cores: int | None) -> str | None:
+    """The note for a local cluster with more workers than cores (``None`` otherwise)."""
+    if cores is None or workers <= cores:
+        return None
+    unit = "core" if cores == 1 else "cores"
+    return f"{workers} workers on {cores} {unit}: each point runs slower; the study is not faster"
+
+
+def alive_threads(client: Any) -> int:
+    """Worker threads the scheduler has now; 0 when it cannot say (lost, closing)."""
+    try:
+        return int(sum(client.nthreads().values()))
+    except Exception:
+        return 0
+
+
+def _plural(count: int, word: str) -> str:
+    return f"{count} {word}" if count == 1 else f"{count} {word}s"
+
+
+def _check_results_file(path: Any, *, resume: bool, overwrite: bool) -> Any:
+    """The `ResultsFile` check: refuse to wipe finished records, or to write into another file."""
+
+    def check(locked: Any) -> None:
+        found = survey(locked)
+        again = "resume to keep them and run the rest, or overwrite to start afresh"
+        backup = "(the old file is kept as a dated backup)"
+        if not resume and not overwrite and found.finished:
+            points = _plural(found.finished, "finished point")
+            raise InputError(Problem("out_path", f"{path} holds {points}: {again} {backup}"))
+        # lines that are no records: another file; a resume may append to a results
+        # file with a stray line, never to a file without a single record
+        if found.foreign and not overwrite and (not resume or not found.records):
+            lines = _plural(found.foreign, "line")
+            raise InputError(
+                Problem(
+                    "out_path",
+                    f"{path} is not a study results file ({lines} that are not study records): "
+                    f"choose another out_path, or overwrite to start afresh {backup}",
+                )
+            )
+
+    return check
+
+
+def _check_configured_address(address: str | None, source: str = "DASK_SCHEDULER_ADDRESS") -> None:
+    """`InputError` naming ``scheduler`` for a malformed address from the environment or config."""
+    if address:
+        problem = scheduler_problem(address)
+        if problem:
+            raise InputError(Problem("scheduler", f"{problem} (from {source})"))
+
+
 def _worker_failure(point: Point, fingerprint: str, reason: str) -> dict[str, Any]:
     """The record of a point lost to the infrastructure (``error_kind`` ``worker``)."""
     record = blank_record(point.params)
@@ -93,6 +241,7 @@ def run_study(
     workers: int | None = None,
     scheduler: str | None = None,
     resume: bool = False,
+    overwrite: bool = False,
     retry_failed: bool = False,
     direct: bool = False,
     client: Any = None,
@@ -116,7 +265,10 @@ def run_study(
     out_path
         The results file (`default_results_path` gives the usual one): one JSON
         record per line, appended and fsynced as each point finishes.
-        Without ``resume`` it is emptied first.
+        Without ``resume`` it starts afresh, but only when it holds no
+        finished point (else `InputError`, before anything runs, the file
+        untouched: give ``resume`` or ``overwrite``) and nothing that is not
+        a study record.
     workers
         Worker processes of the local Dask cluster (one thread each, BLAS
         limited to one thread); default ``os.cpu_count()``.
@@ -126,8 +278,15 @@ def run_study(
         started (and closed at the end).  Not together with ``workers``.
     resume
         Keep the records already in ``out_path`` whose fingerprint matches a
-        point (ok, or failed for a reason of the point itself) and run only
-        the others.  Points whose worker died are run again.
+        point (ok, or failed for a reason of the point itself) and that this
+        engine version made, and run only the others.  Points whose worker
+        died are run again; records of another engine version are run again
+        and records of other parameters left aside, each with a note.
+    overwrite
+        Start afresh even over finished points: just before the first point
+        runs, the old file is copied to ``<name>.<UTC time>.bak`` next to it
+        (never over an existing file) and a note names the backup.  Not
+        together with ``resume``.
     retry_failed
         With ``resume``, also run again the points that failed.
     direct
@@ -153,8 +312,14 @@ def run_study(
     ------
     InputError
         Bad variations or settings, every invalid point listed (nothing has
-        run), an unreachable scheduler, workers that cannot import flaptui's
-        engine, or a results file in use by another study.
+        run), a malformed scheduler address (checked at once) or an
+        unreachable one, workers that cannot import flaptui's engine, or a
+        results file in use by another study, holding finished points (without
+        ``resume`` or ``overwrite``) or holding something else than records.
+
+    A study whose workers all die (no worker alive for `WORKER_WAIT` s) stops
+    and returns what is done with ``workers_lost=True`` and a note; its other
+    points are ``pending`` and ``resume`` continues.
     """
     clock = time.perf_counter()
     if workers is not None and (scheduler is not None or client is not None):
@@ -165,6 +330,20 @@ def run_study(
         )
     if workers is not None and (isinstance(workers, bool) or int(workers) < 1):
         raise InputError(Problem("workers", f"must be >= 1, got {workers!r}"))
+    if resume and overwrite:
+        raise InputError(
+            Problem(
+                "overwrite",
+                "not together with resume: resume keeps the finished points, "
+                "overwrite starts afresh",
+            )
+        )
+    if scheduler is not None:
+        problem = scheduler_problem(scheduler)
+        if problem:
+            raise InputError(Problem("scheduler", problem))
+    elif not direct and client is None and workers is None:
+        _check_configured_address(os.environ.get("DASK_SCHEDULER_ADDRESS"))
     plan = plan_study(base_data, varies, settings)
     total = len(plan.points)
     result = StudyResult(
@@ -177,15 +356,32 @@ def run_study(
         mode="direct" if direct else "dask",
     )
     by_index: dict[int, dict[str, Any]] = {}
-    with ResultsFile(out_path, fresh=not resume) as results:
+    check = _check_results_file(out_path, resume=resume, overwrite=overwrite)
+    with ResultsFile(out_path, fresh=not resume, backup=overwrite, check=check) as results:
         todo: list[tuple[Point, str]] = []
         known = latest_records(read_records(out_path)) if resume else {}
+        mine = engine_version()
+        other_engine: list[str] = []
         for point, fp in zip(plan.points, plan.fingerprints, strict=True):
             record = known.get(fp)
             if record is not None and is_final(record, retry_failed=retry_failed):
-                by_index[point.index] = placed(record, point)
-            else:
-                todo.append((point, fp))
+                if record.get("engine") == mine:
+                    by_index[point.index] = placed(record, point)
+                    continue
+                other_engine.append(str(record.get("engine") or "unknown"))
+            todo.append((point, fp))
+        if other_engine:
+            versions = ", ".join(sorted(set(other_engine)))
+            result.notes.append(
+                f"{_plural(len(other_engine), 'record')} set aside: engine version differs "
+                f"({versions}; here {mine}); their points run again"
+            )
+        other_params = len(set(known) - set(plan.fingerprints))
+        if other_params:
+            result.notes.append(
+                f"{_plural(other_params, 'record')} set aside: parameters differ (no point of "
+                f"this study has their fingerprint); they stay in {out_path}"
+            )
         result.reused = len(by_index)
         counts = _Counts(total, progress)
         counts.done = len(by_index)
@@ -222,9 +418,19 @@ def run_study(
                 scheduler=scheduler,
                 client=client,
             )
+        if results.backup_file is not None:
+            kept = _plural(survey(results.backup_file).finished, "finished point")
+            result.notes.append(
+                f"the previous {out_path} ({kept}) is kept as {results.backup_file}; "
+                "the study started afresh"
+            )
     result.points = [by_index[i] for i in sorted(by_index)]
     result.pending = [dict(p.params) for p in plan.points if p.index not in by_index]
     result.cancelled = bool(result.pending) and cancel is not None and cancel.is_set()
+    if result.workers_lost and result.pending:
+        result.notes.append(
+            f"all workers died; {_plural(len(result.pending), 'point')} not run (resume continues)"
+        )
     result.elapsed_s = time.perf_counter() - clock
     return result
 
@@ -317,14 +523,26 @@ def _connect(
         or dask.config.get("scheduler-address", None)
     )
     if address and workers is None:
+        if not scheduler:
+            _check_configured_address(address, "DASK_SCHEDULER_ADDRESS or the Dask configuration")
+        _probe(address)
         try:
             remote = Client(address, timeout=CONNECT_TIMEOUT, set_as_default=False)
-        except (OSError, TimeoutError) as exc:
-            raise InputError(Problem("scheduler", f"cannot connect to {address}: {exc}")) from None
+        except Exception as exc:  # OSError, TimeoutError, or a ValueError of the address
+            raise InputError(
+                Problem(
+                    "scheduler",
+                    f"cannot connect to {address}: {error_text(exc)} "
+                    "(is a Dask scheduler running there?)",
+                )
+            ) from None
         stack.callback(remote.close)
         result.scheduler = address
         return remote, stack
     n = int(workers or os.cpu_count() or 1)
+    note = cores_note(n, os.cpu_count())
+    if note:
+        result.notes.append(note)
     try:
         cluster = local_cluster(n)
         stack.callback(cluster.close)
@@ -425,6 +643,8 @@ def _run_dask(
         pending: dict[Any, tuple[Point, str]] = dict(zip(futures, todo, strict=True))
         threads_at = 0.0
         threads = max(result.workers, 1)
+        poll = min(1.0, WORKER_WAIT / 4)
+        alive_at = time.monotonic()  # the last time the scheduler had a worker
         waiting = as_completed(list(pending), loop=dask_client.loop)
         try:
             while pending:
@@ -433,10 +653,16 @@ def _run_dask(
                 batch = waiting.next_batch(block=False)
                 if not batch:
                     now = time.monotonic()
-                    if now - threads_at > 1.0:
+                    if now - threads_at > poll:
                         threads_at = now
-                        with contextlib.suppress(Exception):
-                            threads = max(sum(dask_client.nthreads().values()), 1)
+                        alive = alive_threads(dask_client)
+                        if alive:
+                            threads, alive_at = alive, now
+                        elif now - alive_at > WORKER_WAIT:
+                            # every worker died (or the scheduler is gone): the
+                            # pending tasks would wait for ever; stop, keep what is done
+                            result.workers_lost = True
+                            break
                     counts.running = min(len(pending), threads)
                     counts.report()
                     time.sleep(0.05)

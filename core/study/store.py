@@ -4,23 +4,28 @@ Each record is appended with one ``os.write`` to a file opened with
 ``O_APPEND`` and fsynced (`append_record`), so a killed study loses only the
 points that were running; a truncated last line is skipped by `read_records`
 and cut off by a resume.  `ResultsFile` holds the file locked (``flock``)
-against a second study.  `load_study` reads a study's records back, running
-nothing; `is_final` says which records a resume keeps.  Format:
-``docs/studies.md``, "The results file".
+against a second study and, asked to overwrite, keeps the old file as a dated
+backup (`backup_path`) before it starts afresh; `survey` says what a file
+holds (finished points, lines that are no records) so that `run_study` never
+empties finished records without being told to.  `load_study` reads a
+study's records back, running nothing; `is_final` says which records a resume
+keeps.  Format: ``docs/studies.md``, "The results file".
 """
 
 from __future__ import annotations
 
+import contextlib
 import json
 import logging
 import os
+import stat
 import time
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from core.errors import InputError
+from core.errors import InputError, WriteFailed
 from core.study.grid import Point
 from core.study.plan import plan_study
 from core.study.point import RETRY_KINDS
@@ -113,17 +118,95 @@ def is_final(record: Mapping[str, Any], *, retry_failed: bool = False) -> bool:
     return record.get("error_kind") not in RETRY_KINDS
 
 
+def is_record(item: Any) -> bool:
+    """Whether a parsed line is a study record (an object with a text ``fingerprint``)."""
+    return isinstance(item, dict) and isinstance(item.get("fingerprint"), str)
+
+
+@dataclass(frozen=True)
+class FileSurvey:
+    """What a results file holds (`survey`).
+
+    Attributes
+    ----------
+    size : int
+        Bytes (0 for a missing file).
+    records : list of dict
+        Every study record, in file order.
+    finished : int
+        Points with a final record (`is_final`, latest record of each
+        fingerprint): what a fresh start would lose.
+    foreign : int
+        Complete lines that are neither blank nor a study record (the file
+        is something else: a session, notes); a torn last line is not counted.
+    """
+
+    size: int
+    records: list[dict[str, Any]]
+    finished: int
+    foreign: int
+
+
+def survey(path: str | os.PathLike[str]) -> FileSurvey:
+    """What the file at ``path`` holds: its records, finished points and foreign lines."""
+    try:
+        raw = Path(path).read_bytes()
+    except FileNotFoundError:
+        return FileSurvey(0, [], 0, 0)
+    lines = raw.split(b"\n")[:-1]  # the last piece is b"" or a torn line
+    records: list[dict[str, Any]] = []
+    foreign = 0
+    for line in lines:
+        if not line.strip():
+            continue
+        try:
+            item = json.loads(line)
+        except (UnicodeDecodeError, ValueError, RecursionError):
+            item = None
+        if is_record(item):
+            records.append(item)
+        else:
+            foreign += 1
+    finished = sum(1 for r in latest_records(records).values() if is_final(r))
+    return FileSurvey(len(raw), records, finished, foreign)
+
+
+def utc_stamp() -> str:
+    """The current UTC time as ``20260101T120000Z`` (backup names)."""
+    return time.strftime("%Y%m%dT%H%M%SZ", time.gmtime())
+
+
+def backup_path(path: str | os.PathLike[str], stamp: str, attempt: int = 0) -> Path:
+    """``<name>.<stamp>.bak`` next to ``path``; ``<name>.<stamp>-<attempt>.bak`` after it."""
+    path = Path(path)
+    tail = stamp if attempt == 0 else f"{stamp}-{attempt}"
+    return path.with_name(f"{path.name}.{tail}.bak")
+
+
 class ResultsFile:
     """A results file held open for appending, locked against a second study."""
 
-    def __init__(self, path: str | os.PathLike[str], *, fresh: bool):
+    def __init__(
+        self,
+        path: str | os.PathLike[str],
+        *,
+        fresh: bool,
+        backup: bool = False,
+        check: Callable[[Path], None] | None = None,
+    ):
         """Open and lock ``path``; a ``fresh`` file is emptied by `begin`, not here.
 
         So a study that fails before it starts (an unreachable scheduler)
-        leaves the previous results in place.
+        leaves the previous results in place.  With ``backup`` a fresh file
+        that is not empty is first copied to a dated backup (`begin`).
+        ``check(path)`` runs once the file is locked and before anything
+        changes it (a resume cuts a torn last line): it may raise to refuse
+        the file, which is then left exactly as it was.
         """
         self.path = Path(path)
         self.fresh = fresh
+        self.backup = backup
+        self.backup_file: Path | None = None
         if self.path.is_dir():
             raise InputError(f"{self.path}: is a directory")
         if not self.path.parent.is_dir():
@@ -131,6 +214,8 @@ class ResultsFile:
         self.fd = os.open(self.path, os.O_WRONLY | os.O_APPEND | os.O_CREAT, 0o644)
         try:
             self._lock()
+            if check is not None:
+                check(self.path)
             if not fresh:
                 self._cut_partial_line()
                 os.fsync(self.fd)
@@ -139,11 +224,59 @@ class ResultsFile:
             raise
 
     def begin(self) -> None:
-        """Empty a fresh file (once), just before the first point runs."""
+        """Empty a fresh file (once), just before the first point runs.
+
+        With ``backup`` and a file that is not empty, its bytes go first to a
+        new dated backup next to it (`backup_path`, never over an existing
+        file), fsynced, with the file's mode and modification time; the file
+        itself then starts afresh (same file: its lock, mode and any symlink
+        to it stay).  A crash during the copy leaves the file intact.
+        """
         if self.fresh:
+            if self.backup and os.fstat(self.fd).st_size > 0:
+                self.backup_file = self._copy_to_backup()
             os.ftruncate(self.fd, 0)
             os.fsync(self.fd)
             self.fresh = False
+
+    def _copy_to_backup(self) -> Path:
+        info = os.fstat(self.fd)
+        mode = stat.S_IMODE(info.st_mode)
+        stamp = utc_stamp()
+        target = backup_path(self.path, stamp)
+        try:
+            for attempt in range(1000):
+                target = backup_path(self.path, stamp, attempt)
+                try:
+                    out = os.open(target, os.O_WRONLY | os.O_CREAT | os.O_EXCL, mode)
+                except FileExistsError:
+                    continue
+                break
+            else:  # pragma: no cover - a thousand backups in one second
+                raise FileExistsError(f"a thousand backups named {target.name}")
+        except OSError as exc:
+            raise WriteFailed(str(target), _unchanged(exc, self.path), existed=False) from exc
+        try:
+            with open(self.path, "rb") as source:
+                while chunk := source.read(1 << 20):
+                    view = memoryview(chunk)
+                    while view:
+                        view = view[os.write(out, view) :]
+            with contextlib.suppress(OSError):
+                os.fchmod(out, mode)  # the old file's mode, whatever the umask
+            os.fsync(out)
+        except BaseException as exc:
+            os.close(out)
+            with contextlib.suppress(OSError):
+                os.unlink(target)
+            if isinstance(exc, OSError):
+                raise WriteFailed(str(target), _unchanged(exc, self.path), existed=False) from exc
+            raise
+        os.close(out)
+        with contextlib.suppress(OSError):
+            os.utime(target, ns=(info.st_atime_ns, info.st_mtime_ns))
+        _fsync_folder(target.parent)
+        return target
 
     def _lock(self) -> None:
         try:
@@ -193,6 +326,24 @@ class ResultsFile:
         self.close()
 
 
+def _unchanged(exc: OSError, path: Path) -> str:
+    """The cause of a failed backup, and that the results file was left as it was."""
+    return f"{exc.strerror or exc}; {path} is unchanged and nothing ran"
+
+
+def _fsync_folder(folder: Path) -> None:
+    """Make a new file's name durable (POSIX; a no-op where folders cannot be opened)."""
+    try:
+        fd = os.open(folder, os.O_RDONLY)
+    except OSError:
+        return
+    try:
+        with contextlib.suppress(OSError):
+            os.fsync(fd)
+    finally:
+        os.close(fd)
+
+
 @dataclass
 class StudyResult:
     """A study's records (`run_study`, `load_study`).
@@ -220,6 +371,10 @@ class StudyResult:
         Records computed by this run.
     cancelled : bool
         The run stopped on ``cancel`` before every point was done.
+    workers_lost : bool
+        The run stopped because no worker was alive for `WORKER_WAIT`
+        seconds (all died, or the scheduler was lost): the finished records
+        are kept, the others are ``pending`` and a resume continues.
     elapsed_s : float
         Wall time of the run (s).
     mode : str
@@ -229,7 +384,10 @@ class StudyResult:
     workers : int
         Worker threads of the cluster when the study started.
     notes : list of str
-        Warnings about the workers (another engine version, BLAS threads).
+        What the user should know about the run, one line each: the workers
+        (another engine version, BLAS threads, more workers than cores, all
+        lost), the results file (the backup an overwrite made) and a resume
+        (records set aside: another engine version, other parameters).
     """
 
     points: list[dict[str, Any]]
@@ -242,6 +400,7 @@ class StudyResult:
     reused: int = 0
     computed: int = 0
     cancelled: bool = False
+    workers_lost: bool = False
     elapsed_s: float = 0.0
     mode: str = "direct"
     scheduler: str | None = None
@@ -270,6 +429,7 @@ class StudyResult:
             "failed": self.failed,
             "complete": self.complete,
             "cancelled": self.cancelled,
+            "workers_lost": self.workers_lost,
             "pending": self.pending,
             "reused": self.reused,
             "computed": self.computed,

@@ -490,8 +490,9 @@ def test_resume_reuses_points_across_grids(base, tmp_path, reference):
     kept = {r["fingerprint"] for r in first.points}
     assert kept <= {r["fingerprint"] for r in second.points}
     assert len(read_records(out)) == 4
-    # without resume the file starts again
-    third = run_study(base, GRID[:1], FAST, out_path=out, direct=True)
+    # with overwrite the file starts again (without resume or overwrite: refused,
+    # tests/core/test_study_safety.py)
+    third = run_study(base, GRID[:1], FAST, out_path=out, direct=True, overwrite=True)
     assert third.reused == 0 and len(read_records(out)) == 2
 
 
@@ -711,8 +712,10 @@ def test_unreachable_scheduler_is_an_input_error(base, tmp_path, monkeypatch):
         port = sock.getsockname()[1]  # nothing listens once closed
     out = tmp_path / "s.jsonl"
     out.write_text('{"fingerprint": "old", "status": "ok"}\n')
-    with pytest.raises(InputError, match="cannot connect"):
-        run_study(base, GRID, FAST, out_path=out, scheduler=f"tcp://127.0.0.1:{port}")
+    with pytest.raises(InputError, match="cannot connect"):  # overwrite: nothing finished kept
+        run_study(
+            base, GRID, FAST, out_path=out, scheduler=f"tcp://127.0.0.1:{port}", overwrite=True
+        )
     assert len(read_records(out)) == 1  # the previous results are still there
 
 
