@@ -3,27 +3,38 @@
 Each command loads the session (path or bundled name, with ``--set``
 overrides), builds the job's request from its options, runs it with
 `core.jobs.run_job` (the same call the app makes), and prints a rich table
-and plotext figures, or only JSON with ``--json``.  Invalid input exits with
+and plotext figures, or only JSON with ``--json``.
+
+Every command runs inside one guard (`top_guard`): invalid input exits with
 code 2 and a message naming the flag and the session key it sets; a
-numerical failure exits with code 1 and says what failed.
+numerical failure exits with code 1 and says what failed; anything
+unexpected exits with code 1 and one line naming the exception (``--debug``
+shows the traceback instead); a cancelled run exits with code 130.  An
+output path (report, CSV, export, study results) that is the session file
+or another input is refused before any work runs (`core.session.check_output`).
+Everything printed that comes from a user or a session is printed without
+rich markup or emoji and with control characters escaped (`flaptui.text`).
 """
 
 from __future__ import annotations
 
 import dataclasses
+import functools
 import json
 import os
 import shutil
 import sys
 from collections.abc import Callable
+from pathlib import Path
 from typing import Annotated, Any, TypeVar
 
+import click
 import typer
 from rich.console import Console
 from rich.table import Table
 from rich.text import Text
 
-from core.errors import Cancelled, InputError, NumericalError, Problem
+from core.errors import Cancelled, InputError, NumericalError, Problem, WriteFailed
 from core.jobs import (
     ControllerRequest,
     LayoutRequest,
@@ -37,18 +48,84 @@ from core.jobs import (
     StudyRequest,
     run_job,
 )
-from core.session import Session, json_schema, load_session
+from core.session import (
+    Session,
+    check_output,
+    check_outputs_in,
+    clean_results,
+    inputs_of,
+    json_schema,
+    load_session,
+    load_warnings,
+)
 from flaptui import plots
+from flaptui.text import one_line, printable
 
-app = typer.Typer(
+T = TypeVar("T")
+
+#: Set by the ``--debug`` option of every invocation (`default`).
+STATE = {"debug": False}
+
+
+def top_guard(work: Callable[..., T]) -> Callable[..., T]:
+    """A command (or the callback) that ends every failure with a message and an exit code.
+
+    `InputError` exits 2 with its problems; `NumericalError` 1; `Cancelled`
+    or ctrl-c 130; any other exception 1 with one line naming it and a hint
+    to ``--debug``, which re-raises it for the traceback.  Click's own exits
+    and usage errors pass through.
+    """
+
+    @functools.wraps(work)
+    def guarded_command(*args: Any, **kwargs: Any) -> T:
+        try:
+            return work(*args, **kwargs)
+        except (typer.Exit, click.exceptions.Exit, click.ClickException, click.Abort):
+            raise
+        except InputError as exc:
+            raise fail("\n".join(str(p) for p in exc.problems), 2) from None
+        except (NumericalError, WriteFailed) as exc:
+            raise fail(failure_text(exc), 1) from None
+        except (Cancelled, KeyboardInterrupt):
+            raise fail("cancelled", 130) from None
+        except Exception as exc:
+            if STATE["debug"]:
+                raise
+            message = one_line(exc)
+            raise fail(
+                f"{type(exc).__name__}{': ' + message if message else ''} "
+                "(run with --debug for the traceback)",
+                1,
+            ) from None
+
+    guarded_command.guarded = True  # type: ignore[attr-defined]
+    return guarded_command
+
+
+class GuardedTyper(typer.Typer):
+    """A Typer app whose every command and callback runs inside `top_guard`."""
+
+    def command(self, *args: Any, **kwargs: Any) -> Callable[[Callable[..., T]], Callable[..., T]]:
+        register = super().command(*args, **kwargs)
+        return lambda work: register(top_guard(work))
+
+    def callback(
+        self, *args: Any, **kwargs: Any
+    ) -> Callable[[Callable[..., T]], Callable[..., T]]:
+        register = super().callback(*args, **kwargs)
+        return lambda work: register(top_guard(work))
+
+
+app = GuardedTyper(
     add_completion=False,
     help="Aeroelastic stability and active flap control of long-span suspension bridges.",
     pretty_exceptions_enable=False,
+    # Help is plain text: rich would read "a:b:c" as an emoji code and "[...]" as markup.
+    rich_markup_mode=None,
 )
-out = Console()
-err = Console(stderr=True)
-
-T = TypeVar("T")
+# No markup, no emoji: "[/x]" or ":smile:" in a name or a path is printed as it is.
+out = Console(markup=False, emoji=False)
+err = Console(stderr=True, markup=False, emoji=False)
 
 SessionArg = Annotated[
     str, typer.Argument(help="Session file, or the name of a bundled session (great-belt).")
@@ -66,9 +143,24 @@ PlotOpt = Annotated[bool, typer.Option("--plot/--no-plot", help="Draw terminal p
 
 
 def fail(message: str, code: int) -> typer.Exit:
-    # User text is printed as it is: rich would read "[...]" in it as markup.
-    err.print(Text.assemble(("error:", "bold red"), " ", message), highlight=False, soft_wrap=True)
+    """Print ``error: message`` (each line escaped) and return the exit to raise."""
+    text = "\n".join(printable(line) for line in message.splitlines() or [""])
+    err.print(Text.assemble(("error:", "bold red"), " ", text), highlight=False, soft_wrap=True)
     return typer.Exit(code)
+
+
+def warn(message: str) -> None:
+    """Print ``warning: message`` on stderr, escaped."""
+    err.print(
+        Text.assemble(("warning:", "yellow"), " ", one_line(message)),
+        highlight=False,
+        soft_wrap=True,
+    )
+
+
+def say(message: str, *, console: Console | None = None, style: str = "") -> None:
+    """Print one line of text (escaped, no markup) on stdout or `console`."""
+    (console or out).print(Text(printable(message), style=style), highlight=False, soft_wrap=True)
 
 
 #: Request fields whose flag is not ``--field-name``.
@@ -117,14 +209,35 @@ def guarded(
         return work()
     except InputError as exc:
         raise fail("\n".join(flag_problem(p, request, flags) for p in exc.problems), 2) from None
-    except NumericalError as exc:
-        raise fail(f"numerical failure: {exc}", 1) from None
+    except (NumericalError, WriteFailed) as exc:
+        raise fail(failure_text(exc), 1) from None
     except Cancelled:
         raise fail("cancelled", 130) from None
 
 
+def failure_text(exc: NumericalError | WriteFailed) -> str:
+    """One line for a computation without an answer, or a file that was not written."""
+    if isinstance(exc, WriteFailed):
+        return one_line(exc)  # names the path and the cause; the old file is intact
+    return f"numerical failure: {one_line(exc)}"
+
+
 def open_session(ref: str, overrides: list[str] | None) -> Session:
-    return guarded(lambda: load_session(ref, overrides or ())[0])
+    return open_session_file(ref, overrides)[0]
+
+
+def open_session_file(ref: str, overrides: list[str] | None) -> tuple[Session, Path]:
+    """The session and its file; the stored results dropped on load are warned about."""
+    session, path = guarded(lambda: load_session(ref, overrides or ()))
+    for warning in load_warnings(session):
+        warn(warning)
+    return session, path
+
+
+def refuse_input(output: str | None, inputs: dict[Path, str], flag_name: str) -> None:
+    """Exit 2 when `output` is one of the `inputs` (the session file, a table it reads)."""
+    if output is not None:
+        guarded(lambda: check_output(output, inputs, flag_name))
 
 
 def show_figure(draw: Callable[..., None], *args: Any) -> None:
@@ -180,11 +293,12 @@ def modes(
 
 
 def rich_table(title: str, columns: tuple[str, ...], rows: list[tuple[str, ...]]) -> Table:
-    table = Table(title=title)
+    """A table whose title, headers and cells are escaped text (the consoles read no markup)."""
+    table = Table(title=printable(title))
     for column in columns:
-        table.add_column(column)
+        table.add_column(printable(column))
     for row in rows:
-        table.add_row(*row)
+        table.add_row(*(printable(cell) for cell in row))
     return table
 
 
@@ -236,7 +350,8 @@ def stability(
     set_: SetOpt = None,
 ) -> None:
     """Flutter and divergence speeds, root locus, frequency and damping against wind speed."""
-    params = open_session(session, set_)
+    params, path = open_session_file(session, set_)
+    refuse_input(csv, inputs_of(params, path), "--csv")
     request = StabilityRequest(model=model, theory=aero, speeds=speeds)
     result = run("stability", params, request)
     if csv:
@@ -251,12 +366,13 @@ def with_progress(work: Callable[[Callable[[int, int, str], None]], T]) -> T:
     """Run `work(progress)` with a progress bar on stderr."""
     from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 
-    columns = (TextColumn("{task.description}"), BarColumn(), TimeElapsedColumn())
+    # The description is the engine's message: shown as text, never read as markup.
+    columns = (TextColumn("{task.description}", markup=False), BarColumn(), TimeElapsedColumn())
     with Progress(*columns, console=err, transient=True) as bar:
         task = bar.add_task("sweep", total=None)
 
         def progress(done: int, total: int, message: str) -> None:
-            bar.update(task, completed=done, total=total, description=message)
+            bar.update(task, completed=done, total=total, description=printable(message))
 
         return work(progress)
 
@@ -282,17 +398,15 @@ def show_stability(params: Session, result: Any, plot: bool) -> None:
     )
     out.print(table)
     for warning in result.aero.get("warnings", []):
-        err.print(f"[yellow]warning:[/] {warning}", highlight=False)
+        warn(warning)
     if result.critical:
-        out.print("; ".join(c.words() for c in result.critical), highlight=False)
-        out.print(
-            f"[dim]p-k with the exact C(k) beside each speed; modal model of "
-            f"{result.states} states[/]"
+        say("; ".join(c.words() for c in result.critical))
+        say(
+            f"p-k with the exact C(k) beside each speed; modal model of {result.states} states",
+            style="dim",
         )
     else:
-        out.print(
-            f"no flutter or divergence between {result.speeds[0]:g} and {result.speeds[-1]:g} m/s"
-        )
+        say(f"no flutter or divergence between {result.speeds[0]:g} and {result.speeds[-1]:g} m/s")
     if plot:
         data = result.to_dict()
         show_figure(plots.root_locus, data)
@@ -323,7 +437,8 @@ def plant(
     set_: SetOpt = None,
 ) -> None:
     """The open-loop flap control plant: order, signals, poles, a frequency response."""
-    params = open_session(session, set_)
+    params, path = open_session_file(session, set_)
+    refuse_input(export, inputs_of(params, path), "--export")
     request = PlantRequest(speed=speed, model=model, input=input_, output=output, export=export)
     result = run("plant", params, request, bar=False)
     if json_out:
@@ -332,14 +447,16 @@ def plant(
     data = result.to_dict()
     unstable = data["unstable"]
     out.print(
-        f"[b]{params.name}[/b]: {data['model']} plant at {data['speed']:g} m/s, "
-        f"order {data['order']}, "
-        f"{len(data['inputs'])} inputs, {len(data['outputs'])} outputs, "
-        + (f"[red]{unstable} unstable pole(s)[/]" if unstable else "stable"),
+        Text.assemble(
+            (printable(params.name), "bold"),
+            f": {data['model']} plant at {data['speed']:g} m/s, order {data['order']}, "
+            f"{len(data['inputs'])} inputs, {len(data['outputs'])} outputs, ",
+            (f"{unstable} unstable pole(s)", "red") if unstable else "stable",
+        ),
         highlight=False,
     )
-    out.print("inputs: " + ", ".join(data["inputs"]), highlight=False)
-    out.print("outputs: " + ", ".join(data["outputs"]), highlight=False)
+    say("inputs: " + ", ".join(data["inputs"]))
+    say("outputs: " + ", ".join(data["outputs"]))
     table = Table(title="least damped poles")
     for column in ("real (1/s)", "imag (rad/s)", "frequency (Hz)", "damping", ""):
         table.add_column(column)
@@ -353,13 +470,13 @@ def plant(
             f"{im:.4f}",
             f"{im / 6.283185307179586:.4f}",
             f"{-re_ / magnitude:.4f}" if magnitude else "",
-            "[red]UNSTABLE[/]" if re_ > 0 else "",
+            Text("UNSTABLE", style="red") if re_ > 0 else "",
         )
     out.print(table)
     if result.export:
-        out.print(f"exported to {result.export} (A, B, C, D, names; positive feedback u = K y)")
+        say(f"exported to {result.export} (A, B, C, D, names; positive feedback u = K y)")
     for note in data["notes"]:
-        out.print(f"note: {note}", highlight=False)
+        say(f"note: {note}")
     if plot:
         show_figure(plots.plant_poles, data)
         show_figure(plots.plant_response, data)
@@ -378,21 +495,28 @@ def report(
     set_: SetOpt = None,
 ) -> None:
     """A design-review document of a saved session (Markdown, or HTML)."""
-    from core.session import resolve_session_path, write_atomic
+    from core.session import write_atomic
     from flaptui.report import build_report, to_html, to_markdown
 
-    params = open_session(session, set_)
+    params, path = open_session_file(session, set_)
+    refuse_input(output, inputs_of(params, path), "--output")
     outcome = run("report", params, ReportRequest(compute=compute))
     params, computed = outcome.session, outcome.computed
-    source = str(guarded(lambda: resolve_session_path(session)))
-    blocks = build_report(params, source, computed)
+    blocks = build_report(params, str(path), computed)
     as_html = output is not None and output.lower().endswith((".html", ".htm"))
     text = to_html(blocks) if as_html else to_markdown(blocks)
     if output is None:
         sys.stdout.write(text)
         return
-    guarded(lambda: write_atomic(output, text))
-    err.print(f"wrote {output}" + (f" (computed: {', '.join(computed)})" if computed else ""))
+    try:
+        write_atomic(output, text)
+    except WriteFailed as exc:
+        lost = f"; the computed results ({', '.join(computed)}) were not saved" if computed else ""
+        raise fail(f"{one_line(exc)}{lost}", 1) from None
+    say(
+        f"wrote {output}" + (f" (computed: {', '.join(computed)})" if computed else ""),
+        console=err,
+    )
 
 
 @app.command()
@@ -410,19 +534,16 @@ def diff(
         print_json(result.to_dict())
         return
     if result.empty:
-        out.print("no differences")
+        say("no differences")
         return
     for title, changes in (("parameters", result.parameters), ("results", result.results)):
         if not changes:
             continue
-        table = Table(title=f"{title}: {a} -> {b}")
-        for column in ("key", a, b, "unit", "change"):
-            table.add_column(column)
-        for c in changes:
-            table.add_row(
-                c.key, str(c.a), str(c.b), c.unit, "" if c.change is None else f"{c.change:+.4g}"
-            )
-        out.print(table)
+        rows = [
+            (c.key, str(c.a), str(c.b), c.unit, "" if c.change is None else f"{c.change:+.4g}")
+            for c in changes
+        ]
+        out.print(rich_table(f"{title}: {a} -> {b}", ("key", a, b, "unit", "change"), rows))
 
 
 DesignOpt = Annotated[
@@ -482,7 +603,7 @@ def robust(
 
     Positive feedback, as in the paper: u = K y, gamma = ||[K; I](I - P K)^-1 [P I]||.
     """
-    params = open_session(session, set_)
+    params, path = open_session_file(session, set_)
     request = RobustRequest(
         design=design,
         speeds=speeds,
@@ -492,6 +613,10 @@ def robust(
         order=order_value(order),
         export_dir=export,
     )
+    if export is not None:
+        resolved = guarded(lambda: request.resolve(params), request)
+        names = export_names(resolved.session.control.speeds.values())
+        guarded(lambda: check_outputs_in(export, names, inputs_of(params, path), "--export"))
     data = run("robust", params, request).to_dict()
     if json_out:
         print_json(data)
@@ -513,15 +638,14 @@ def robust(
     )
     open_loop = data.get("open_loop") or {}
     found = [f"{k} {open_loop[k]:.2f} m/s" for k in ("flutter", "divergence") if open_loop.get(k)]
-    out.print(
+    say(
         f"open loop ({data['model']} model): {', '.join(found) or 'stable over the range'}; "
-        "controllers in positive feedback u = K y",
-        highlight=False,
+        "controllers in positive feedback u = K y"
     )
     for note in data["notes"]:
-        out.print(f"note: {note}", highlight=False)
+        say(f"note: {note}")
     if export:
-        out.print(f"exported {len(data['exported'])} files to {export}")
+        say(f"exported {len(data['exported'])} files to {export}")
     if plot:
         show_figure(plots.robustness, [data])
 
@@ -556,15 +680,20 @@ def controller(
         print_json(data)
         return
     designed = data["design"]
-    out.print(
+    say(
         f"{params.name}: {designed['design']} controller at {data['speed']:g} m/s, order "
         f"{designed['controller_order']}, gamma {words_gamma(designed['gamma'])}; "
-        "positive feedback u = K y",
-        highlight=False,
+        "positive feedback u = K y"
     )
     if plot:
         show_figure(plots.magnitude_map, data)
         show_figure(plots.controller_entries, data)
+
+
+def export_names(speeds: list[float]) -> list[str]:
+    """The files ``robust --export`` writes for these design speeds (see `DesignedController`)."""
+    kinds = ("plant", "controller", "controller_reduced")
+    return [f"{kind}_U{u:g}.npz" for u in speeds for kind in kinds]
 
 
 def words_gamma(value: float | None) -> str:
@@ -650,7 +779,8 @@ def simulate(
     With --speed the JSON is that run's; without, ``{"speeds", "runs"}`` over
     simulation.speeds.
     """
-    params = open_session(session, set_)
+    params, path = open_session_file(session, set_)
+    refuse_input(csv, inputs_of(params, path), "--csv")
     request = SimulationRequest(
         speeds=None if speed is None else [speed],
         design=design,
@@ -670,15 +800,14 @@ def simulate(
         return
     for data in runs:
         for warning in data["warnings"]:
-            err.print(Text.assemble(("warning:", "yellow"), " ", warning), highlight=False)
-        out.print(
+            warn(warning)
+        say(
             f"{params.name}: {data['design']} controller of order {data['controller_order']} "
             f"at {data['speed']:g} m/s (gamma {words_gamma(data['gamma'])}); largest flap "
-            f"angle {data['flap_max_deg_overall']:.2f} deg",
-            highlight=False,
+            f"angle {data['flap_max_deg_overall']:.2f} deg"
         )
         for key, value in (data.get("rates") or {}).items():
-            out.print(f"  {key}: {value}", highlight=False)
+            say(f"  {key}: {value}")
         if plot:
             show_figure(plots.time_histories, data, "pitch_mid_deg")
             show_figure(plots.time_histories, data, "heave_mid")
@@ -731,6 +860,13 @@ def study(
     resume: Annotated[
         bool, typer.Option(help="Skip the points already in the results file.")
     ] = False,
+    overwrite: Annotated[
+        bool,
+        typer.Option(
+            help="Start afresh over the finished points of the results file (the old file "
+            "is kept as a dated backup)."
+        ),
+    ] = False,
     json_out: JsonOpt = False,
     plot: PlotOpt = True,
     set_: SetOpt = None,
@@ -745,7 +881,11 @@ def study(
     # Raw data: a base that only becomes valid through --vary is a study too.
     data, path = guarded(lambda: read_session_data(session))
     base = guarded(lambda: apply_overrides(data, set_ or ()))
+    base, warnings = clean_results(base)
+    for warning in warnings:
+        warn(warning)
     target = out_file or str(default_results_path(path))
+    refuse_input(target, inputs_of(base, path), "--out")
     request = StudyRequest(
         varies=tuple(vary or ()),
         design=design,
@@ -755,6 +895,7 @@ def study(
         workers=workers,
         scheduler=scheduler,
         resume=resume,
+        overwrite=overwrite,
     )
     cancel = threading.Event()
     previous = signal.signal(signal.SIGINT, lambda *_: cancel.set())
@@ -768,8 +909,11 @@ def study(
     finally:
         signal.signal(signal.SIGINT, previous)
     data_out = result.to_dict()
+    for note in data_out.get("notes") or []:
+        say(f"note: {note}", console=err)
     if json_out:
         print_json(data_out)
+        stopped(data_out)
         return
     varied = data_out["varied"]
     rows = []
@@ -792,15 +936,38 @@ def study(
             rows,
         )
     )
-    if data_out.get("cancelled"):
-        err.print("stopped: the finished points are kept; --resume continues")
     if plot:
         show_figure(plots.study_targets, data_out)
+    stopped(data_out)
+
+
+def stopped(study_data: dict[str, Any]) -> None:
+    """A cancelled study exits 130 and one whose workers all died 1, after what it kept."""
+    if study_data.get("cancelled"):
+        say("stopped: the finished points are kept; --resume continues", console=err)
+        raise typer.Exit(130)
+    if study_data.get("workers_lost"):
+        say(
+            "error: every worker died; the finished points are kept; --resume continues",
+            console=err,
+        )
+        raise typer.Exit(1)
 
 
 @app.callback(invoke_without_command=True)
-def default(ctx: typer.Context) -> None:
+def default(
+    ctx: typer.Context,
+    debug: Annotated[
+        bool,
+        typer.Option(
+            "--debug",
+            envvar="FLAPTUI_DEBUG",
+            help="Show the traceback of an unexpected error (for a bug report).",
+        ),
+    ] = False,
+) -> None:
     """Without a command: open the app on the last session (Great Belt the first time)."""
+    STATE["debug"] = debug
     if ctx.invoked_subcommand is None:
         run_app(None)
 

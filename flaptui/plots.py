@@ -4,12 +4,16 @@ Every function draws onto a plotext-like object ``plt`` (the `plotext` module
 for the CLI, ``PlotextPlot.plt`` in the app), so both faces show the same
 figures.  Results come in their JSON form (``result.to_dict()``, or as stored
 in a session), so a reopened session draws without recomputing.  No
-numerics here: the results carry everything drawn.
+numerics here: the results carry everything drawn.  Text taken from a
+result (labels, names) is passed through `flaptui.text.printable`, so a
+stored result can put no escape sequence on the terminal.
 """
 
 from __future__ import annotations
 
 from typing import Any
+
+from flaptui.text import printable
 
 
 def mode_shapes(plt: Any, result: dict, indices: list[int]) -> None:
@@ -20,7 +24,7 @@ def mode_shapes(plt: Any, result: dict, indices: list[int]) -> None:
         plt.plot(
             x_km,
             mode["shape"],
-            label=f"{mode['index']}: {mode['frequency_hz']:.3f} Hz {mode['label']}",
+            label=printable(f"{mode['index']}: {mode['frequency_hz']:.3f} Hz {mode['label']}"),
             marker="braille",
         )
     for start, _ in result["span_bounds"][1:]:
@@ -45,14 +49,17 @@ def render(draw: Any, *args: Any, width: int = 100, height: int = 22, color: boo
 
 def critical_words(critical: dict) -> str:
     """``"flutter 77.4 m/s"``: how a critical speed reads on screen."""
-    return f"{critical['kind']} {critical['speed']:.1f} m/s"
+    return f"{printable(critical['kind'])} {critical['speed']:.1f} m/s"
 
 
 def root_locus(plt: Any, result: dict, count: int = 8) -> None:
     """Real part against frequency of the least damped branches (paper Figs 6, 8, 12a)."""
     for branch in _interesting_branches(result, count):
         plt.scatter(
-            branch["real"], branch["frequency_hz"], marker="dot", label=branch["label"].split()[0]
+            branch["real"],
+            branch["frequency_hz"],
+            marker="dot",
+            label=printable(branch["label"].split()[0]),
         )
     for c in result["critical"]:
         plt.scatter([0.0], [c["frequency_hz"]], marker="x", label=critical_words(c))
@@ -65,7 +72,9 @@ def root_locus(plt: Any, result: dict, count: int = 8) -> None:
 def frequency_vs_speed(plt: Any, result: dict, count: int = 6) -> None:
     """Frequency of the least damped branches against wind speed (paper Fig. 12b)."""
     for branch in _interesting_branches(result, count):
-        plt.plot(branch["speeds"], branch["frequency_hz"], label=branch["label"].split()[0])
+        plt.plot(
+            branch["speeds"], branch["frequency_hz"], label=printable(branch["label"].split()[0])
+        )
     for c in result["critical"]:
         plt.vline(c["speed"], "red")
     plt.title("Frequency against wind speed")
@@ -76,7 +85,9 @@ def frequency_vs_speed(plt: Any, result: dict, count: int = 6) -> None:
 def damping_vs_speed(plt: Any, result: dict, count: int = 6) -> None:
     """Damping ratio of the least damped branches against wind speed (paper Fig. 12b)."""
     for branch in _interesting_branches(result, count):
-        plt.plot(branch["speeds"], branch["damping_ratio"], label=branch["label"].split()[0])
+        plt.plot(
+            branch["speeds"], branch["damping_ratio"], label=printable(branch["label"].split()[0])
+        )
     plt.hline(0.0, "gray")
     for c in result["critical"]:
         plt.vline(c["speed"], "red")
@@ -101,7 +112,7 @@ def crossing_shape(plt: Any, result: dict, index: int) -> None:
     x_km = [x / 1000 for x in shape["x"]]
     plt.plot(x_km, shape["heave_over_b"], label="heave |v|/b", marker="braille")
     plt.plot(x_km, shape["pitch"], label="pitch |theta|", marker="braille")
-    plt.title(f"Mode shape at {critical_words(critical)} ({critical['branch']})")
+    plt.title(f"Mode shape at {critical_words(critical)} ({printable(critical['branch'])})")
     plt.xlabel("position along the bridge (km)")
     plt.ylabel("normalised amplitude")
 
@@ -115,7 +126,7 @@ def plant_poles(plt: Any, plant: dict) -> None:
     if bad:
         plt.scatter([r for r, _ in bad], [f for _, f in bad], marker="x", label="unstable")
     plt.vline(0.0, "gray")
-    plt.title(f"Plant poles at {plant['speed']:g} m/s ({plant['order']} states)")
+    plt.title(printable(f"Plant poles at {plant['speed']:g} m/s ({plant['order']} states)"))
     plt.xlabel("real part (1/s)")
     plt.ylabel("frequency (Hz)")
 
@@ -126,7 +137,9 @@ def plant_response(plt: Any, result: dict) -> None:
     plt.plot(response["frequency_hz"], response["magnitude"], marker="braille")
     plt.xscale("log")
     plt.yscale("log")
-    plt.title(f"|{response['output']} / {response['input']}| at {result['speed']:g} m/s")
+    plt.title(
+        printable(f"|{response['output']} / {response['input']}| at {result['speed']:g} m/s")
+    )
     plt.xlabel("frequency (Hz)")
     plt.ylabel("magnitude (rad/rad)")
 
@@ -145,9 +158,9 @@ def mode_rows(result: dict) -> list[tuple[str, ...]]:
             str(m["index"]),
             f"{m['frequency_hz']:.4f}",
             f"{m['period_s']:.2f}",
-            m["kind"],
-            m["symmetry"],
-            m["label"].split()[0],
+            printable(m["kind"]),
+            printable(m["symmetry"]),
+            printable(m["label"].split()[0]),
         )
         for m in result["modes"]
     ]
@@ -156,10 +169,10 @@ def mode_rows(result: dict) -> list[tuple[str, ...]]:
 def critical_rows(result: dict) -> list[tuple[str, ...]]:
     return [
         (
-            c["kind"],
+            printable(c["kind"]),
             f"{c['speed']:.2f}",
             f"{c['frequency_hz']:.4f}",
-            c["branch"],
+            printable(c["branch"]),
             "" if c.get("pk_speed") is None else f"{c['pk_speed']:.2f}",
         )
         for c in result["critical"]
@@ -185,10 +198,10 @@ def robustness(plt: Any, results: list[dict], labels: list[str] | None = None) -
     for i, result in enumerate(results):
         label = labels[i] if labels else result["design"]
         xs, ys = _finite_points(result["speeds"], result["gamma"])
-        plt.plot(xs, ys, label=f"{label}", marker="braille")
+        plt.plot(xs, ys, label=printable(label), marker="braille")
         if result.get("gamma_reduced"):
             xs, ys = _finite_points(result["speeds"], result["gamma_reduced"])
-            plt.plot(xs, ys, label=f"{label}, reduced", marker="braille")
+            plt.plot(xs, ys, label=printable(f"{label}, reduced"), marker="braille")
     open_loop = (results[0].get("open_loop") or {}) if results else {}
     for kind in ("flutter", "divergence"):
         speed = open_loop.get(kind)
@@ -224,7 +237,7 @@ def flap_histories(plt: Any, data: dict) -> None:
     """Flap angles of the chosen flaps and their largest magnitude (paper Fig. 20)."""
     closed = data["closed_loop"]
     for name, values in closed.get("flaps", {}).items():
-        plt.plot(closed["time"], values, label=name)
+        plt.plot(closed["time"], values, label=printable(name))
     plt.hline(15.0, "red")
     plt.hline(-15.0, "red")
     plt.title(f"Flap angles (deg) at {data['speed']:g} m/s; thin-aerofoil limit 15 deg in red")
@@ -250,7 +263,9 @@ def controller_entries(plt: Any, data: dict) -> None:
     response = data["response"]
     for pair in response["pairs"]:
         plt.plot(
-            response["frequency_hz"], pair["magnitude"], label=f"{pair['output']}/{pair['input']}"
+            response["frequency_hz"],
+            pair["magnitude"],
+            label=printable(f"{pair['output']}/{pair['input']}"),
         )
     plt.xscale("log")
     plt.title(f"Controller entries at {data['speed']:g} m/s")
@@ -275,13 +290,12 @@ def study_targets(plt: Any, data: dict) -> None:
         pairs.sort(key=lambda p: p[0])
         xs = [p[0] for p in pairs]
         numeric = all(isinstance(x, int | float) for x in xs)
-        label = f"{second} = {key}" if second else "target speed"
+        label = printable(f"{second} = {key}") if second else "target speed"
         if numeric:
             plt.plot(xs, [p[1] for p in pairs], label=label, marker="braille")
         else:
-            plt.bar([str(x) for x in xs], [p[1] for p in pairs], label=label)
-    plt.title(
-        f"Highest wind speed with gamma below {data.get('settings', {}).get('target_gamma')}"
-    )
-    plt.xlabel(first)
+            plt.bar([printable(x) for x in xs], [p[1] for p in pairs], label=label)
+    target = printable(data.get("settings", {}).get("target_gamma"))
+    plt.title(f"Highest wind speed with gamma below {target}")
+    plt.xlabel(printable(first))
     plt.ylabel("target speed (m/s)")

@@ -7,11 +7,17 @@ validation status of the models used (the matching sections of
 `docs/validation.md`), every stored result with its provenance, and a clear
 OUT OF DATE mark on results whose parameters have changed since.  It never
 recomputes: the CLI's ``--compute`` runs what is missing and says so.
+
+Everything from the session (its name, values, stored results) is shown as
+text: control characters are escaped (`flaptui.text.printable`), HTML is
+escaped in both renderings, and a stored result whose data cannot be read
+is named as such instead of stopping the report.
 """
 
 from __future__ import annotations
 
 import html
+import re
 from dataclasses import dataclass
 from datetime import UTC, datetime
 from importlib import resources
@@ -21,6 +27,7 @@ from typing import Any
 from core.review import parameter_rows, result_status
 from core.session import Session, fingerprint
 from flaptui import __version__, plots
+from flaptui.text import printable
 
 
 @dataclass(frozen=True)
@@ -121,12 +128,26 @@ def build_report(
                 + ".",
             )
         )
-        blocks.extend(_result_blocks(s.kind, session.results[s.kind]["data"]))
+        blocks.extend(result_blocks(s.kind, session.results[s.kind]["data"]))
 
     blocks.append(Block("h2", "Validation status of the models used"))
     for section in validation_sections(kinds):
         blocks.append(Block("md", section))
     return blocks
+
+
+def result_blocks(kind: str, data: dict) -> list[Block]:
+    """The blocks of one stored result; data of an unexpected shape are said so."""
+    try:
+        return _result_blocks(kind, data)
+    except (KeyError, TypeError, ValueError, AttributeError, IndexError) as exc:
+        return [
+            Block(
+                "p",
+                f"The stored {kind} result cannot be shown: its data are malformed "
+                f"({type(exc).__name__}: {exc}). Run it again to replace it.",
+            )
+        ]
 
 
 def _result_blocks(kind: str, data: dict) -> list[Block]:
@@ -182,26 +203,46 @@ def _result_blocks(kind: str, data: dict) -> list[Block]:
 # --------------------------------------------------------------------------
 
 
+def _md(text: str) -> str:
+    """Text in Markdown: control characters escaped, HTML shown as text."""
+    return html.escape(printable(text), quote=False)
+
+
+def _fence(text: str) -> str:
+    """A code fence longer than any run of backticks in `text`."""
+    longest = max((len(run) for run in re.findall("`+", text)), default=0)
+    return "`" * max(3, longest + 1)
+
+
 def to_markdown(blocks: list[Block]) -> str:
     out = []
     for b in blocks:
         if b.kind in ("h1", "h2", "h3"):
-            out.append("#" * int(b.kind[1]) + " " + b.text)
-        elif b.kind in ("p", "md"):
-            out.append(b.text)
+            out.append("#" * int(b.kind[1]) + " " + _md(b.text))
+        elif b.kind == "p":
+            out.append(_md(b.text))
+        elif b.kind == "md":  # flaptui's own documentation
+            out.append(printable(b.text, lines=True))
         elif b.kind == "pre":
-            out.append("```text\n" + b.text.rstrip() + "\n```")
+            text = printable(b.text.rstrip(), lines=True)
+            fence = _fence(text)
+            out.append(f"{fence}text\n{text}\n{fence}")
         else:
             header, *body = b.rows
             lines = [
-                "| " + " | ".join(header) + " |",
+                "| " + " | ".join(_md(cell) for cell in header) + " |",
                 "| " + " | ".join("---" for _ in header) + " |",
             ]
             lines += [
-                "| " + " | ".join(cell.replace("|", "\\|") for cell in r) + " |" for r in body
+                "| " + " | ".join(_md(cell).replace("|", "\\|") for cell in r) + " |" for r in body
             ]
             out.append("\n".join(lines))
     return "\n\n".join(out) + "\n"
+
+
+def _h(text: str, *, lines: bool = False) -> str:
+    """Text in HTML: control characters escaped, then HTML-escaped."""
+    return html.escape(printable(text, lines=lines))
 
 
 def to_html(blocks: list[Block]) -> str:
@@ -214,17 +255,15 @@ def to_html(blocks: list[Block]) -> str:
     ]
     for b in blocks:
         if b.kind in ("h1", "h2", "h3"):
-            parts.append(f"<{b.kind}>{html.escape(b.text)}</{b.kind}>")
+            parts.append(f"<{b.kind}>{_h(b.text)}</{b.kind}>")
         elif b.kind == "p":
-            parts.append(f"<p>{html.escape(b.text)}</p>")
+            parts.append(f"<p>{_h(b.text)}</p>")
         elif b.kind in ("pre", "md"):
-            parts.append(f"<pre>{html.escape(b.text)}</pre>")
+            parts.append(f"<pre>{_h(b.text, lines=True)}</pre>")
         else:
             header, *body = b.rows
-            rows = ["<tr>" + "".join(f"<th>{html.escape(c)}</th>" for c in header) + "</tr>"]
-            rows += [
-                "<tr>" + "".join(f"<td>{html.escape(c)}</td>" for c in r) + "</tr>" for r in body
-            ]
+            rows = ["<tr>" + "".join(f"<th>{_h(c)}</th>" for c in header) + "</tr>"]
+            rows += ["<tr>" + "".join(f"<td>{_h(c)}</td>" for c in r) + "</tr>" for r in body]
             parts.append("<table>" + "".join(rows) + "</table>")
     parts.append("</body></html>")
     return "\n".join(parts) + "\n"

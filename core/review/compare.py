@@ -140,27 +140,51 @@ def _result_unit(key: str) -> str:
 
 
 def result_summary(session: Session) -> dict[str, Any]:
-    """The headline numbers of every stored result, flat (for diffs and reports)."""
+    """The headline numbers of every stored result, flat (for diffs and reports).
+
+    A stored result whose data do not have the expected shape (a file edited
+    by hand, another tool's output) gives ``{kind}.unreadable`` with the
+    reason instead of its numbers; it never raises.
+    """
     out: dict[str, Any] = {}
-    results = session.results
-    modes = (results.get("modes") or {}).get("data")
-    if isinstance(modes, dict):
-        for m in modes.get("modes", [])[:12]:
-            out[f"modes.{m['label'].split()[0]}_hz"] = round(m["frequency_hz"], 6)
-    stability = (results.get("stability") or {}).get("data")
-    if isinstance(stability, dict):
-        counts: dict[str, int] = {}
-        for c in stability.get("critical", []):
-            counts[c["kind"]] = counts.get(c["kind"], 0) + 1
-            out[f"stability.{c['kind']}_{counts[c['kind']]}"] = round(c["speed"], 3)
-    robust = (results.get("robust") or {}).get("data")
-    if isinstance(robust, dict):
-        for u, g in zip(robust.get("speeds", []), robust.get("gamma", []), strict=False):
-            out[f"robust.gamma_at_{u:g}"] = None if g is None else round(g, 4)
-        if "controller_order" in robust:
-            out["robust.controller_order"] = robust["controller_order"]
-    plant = (results.get("plant") or {}).get("data")
-    if isinstance(plant, dict):
-        out["plant.order"] = plant.get("order")
-        out["plant.unstable"] = plant.get("unstable")
+    for kind, summarise in _SUMMARIES.items():
+        stored = session.results.get(kind)
+        data = stored.get("data") if isinstance(stored, dict) else None
+        if not isinstance(data, dict):
+            continue
+        part: dict[str, Any] = {}
+        try:
+            summarise(data, part)
+        except (KeyError, TypeError, ValueError, AttributeError, IndexError) as exc:
+            part = {f"{kind}.unreadable": f"stored data malformed ({type(exc).__name__})"}
+        out.update(part)
     return out
+
+
+def _modes(data: dict[str, Any], out: dict[str, Any]) -> None:
+    for m in data.get("modes", [])[:12]:
+        out[f"modes.{m['label'].split()[0]}_hz"] = round(m["frequency_hz"], 6)
+
+
+def _stability(data: dict[str, Any], out: dict[str, Any]) -> None:
+    counts: dict[str, int] = {}
+    for c in data.get("critical", []):
+        kind = str(c["kind"])
+        counts[kind] = counts.get(kind, 0) + 1
+        out[f"stability.{kind}_{counts[kind]}"] = round(c["speed"], 3)
+
+
+def _robust(data: dict[str, Any], out: dict[str, Any]) -> None:
+    for u, g in zip(data.get("speeds", []), data.get("gamma", []), strict=False):
+        out[f"robust.gamma_at_{u:g}"] = None if g is None else round(g, 4)
+    if "controller_order" in data:
+        out["robust.controller_order"] = data["controller_order"]
+
+
+def _plant(data: dict[str, Any], out: dict[str, Any]) -> None:
+    out["plant.order"] = data.get("order")
+    out["plant.unstable"] = data.get("unstable")
+
+
+#: The stored results the summary reads, and how.
+_SUMMARIES = {"modes": _modes, "stability": _stability, "robust": _robust, "plant": _plant}

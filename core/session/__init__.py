@@ -7,11 +7,13 @@ saving session files.
   optional explicit `Section`; `GRAVITY`;
 - `aerodynamics`: the `Aero` and `Flaps` (with `Actuator`) blocks;
 - `settings`: `SpeedRange`, `ControlSpeeds`, `Analysis`, `Control`, `Simulation`;
-- `session`: the whole `Session` and `validate`;
+- `session`: the whole `Session`, `validate`, and `clean_results` (invalid stored
+  results dropped with a warning, `load_warnings`);
 - `schema`: `json_schema` and `resolve_block_type` (a dotted key's declaration);
 - `reference`: the key table of `docs/sessions.md`
   (``python -m core.session.reference`` prints it);
 - `files`: reading, overriding, fingerprinting and saving session files;
+- `paths`: outputs that must not be inputs (`inputs_of`, `check_output`);
 - `checks`: one validation path for values that override a session key.
 
 The lowest stage: every other stage takes a validated `Session`.
@@ -45,8 +47,16 @@ from core.session.files import (
     set_path,
     type_text,
 )
+from core.session.paths import check_output, check_outputs_in, inputs_of
 from core.session.schema import json_schema, resolve_block_type
-from core.session.session import FORMAT_NAME, FORMAT_VERSION, Session, validate
+from core.session.session import (
+    FORMAT_NAME,
+    FORMAT_VERSION,
+    Session,
+    clean_results,
+    load_warnings,
+    validate,
+)
 from core.session.settings import (
     Analysis,
     Control,
@@ -82,14 +92,19 @@ __all__ = [
     "bundled_path",
     "check_field",
     "check_key",
+    "check_output",
+    "check_outputs_in",
     "check_value",
+    "clean_results",
     "field_specs",
     "fingerprint",
     "get_path",
+    "inputs_of",
     "json_schema",
     "keep_origin",
     "key_spec",
     "load_session",
+    "load_warnings",
     "parse_speed_range",
     "read_session_data",
     "resolve_block_type",

@@ -49,6 +49,7 @@ class Aero(Params):
         kind="floats",
         doc="the four lag poles of Roger's approximation, in units of K = omega B / U",
         gt=0,
+        le=1000,
         lengths=(4,),
         nullable=True,
         null_means="placed by flaptui's rule (docs/method-flutter-derivatives.md)",
@@ -86,8 +87,10 @@ class Flaps(Params):
         nullable=True,
         null_means="use count",
     )
-    lead_width: float = param(3.0, kind="float", unit="m", doc="leading flap chord", gt=0)
-    trail_width: float = param(3.0, kind="float", unit="m", doc="trailing flap chord", gt=0)
+    lead_width: float = param(3.0, kind="float", unit="m", doc="leading flap chord", gt=0, le=1000)
+    trail_width: float = param(
+        3.0, kind="float", unit="m", doc="trailing flap chord", gt=0, le=1000
+    )
     integral: bool = param(
         True,
         kind="bool",

@@ -20,25 +20,28 @@ class Girder(Params):
 
     path: ClassVar[str] = "bridge.girder"
 
-    E: float = param(kind="float", unit="Pa", doc="Young's modulus", gt=0)
-    G: float = param(kind="float", unit="Pa", doc="shear modulus", gt=0)
+    E: float = param(kind="float", unit="Pa", doc="Young's modulus", gt=0, le=1e13)
+    G: float = param(kind="float", unit="Pa", doc="shear modulus", gt=0, le=1e13)
     I_vertical: float = param(
-        kind="float", unit="m^4", doc="second moment of area for vertical bending", gt=0
+        kind="float", unit="m^4", doc="second moment of area for vertical bending", gt=0, le=1e6
     )
     I_lateral: float = param(
-        kind="float", unit="m^4", doc="second moment of area for lateral bending", gt=0
+        kind="float", unit="m^4", doc="second moment of area for lateral bending", gt=0, le=1e6
     )
-    J: float = param(kind="float", unit="m^4", doc="St Venant torsion constant", gt=0)
+    J: float = param(kind="float", unit="m^4", doc="St Venant torsion constant", gt=0, le=1e6)
     mass: float = param(
-        kind="float", unit="kg/m", doc="girder mass per unit length, without cables", gt=0
+        kind="float", unit="kg/m", doc="girder mass per unit length, without cables", gt=0, le=1e7
     )
     mass_inertia: float = param(
         kind="float",
         unit="kg m^2/m",
         doc="mass moment of inertia per unit length about the shear centre, cables included",
         gt=0,
+        le=1e10,
     )
-    half_chord: float = param(kind="float", unit="m", doc="half the deck width, b = B/2", gt=0)
+    half_chord: float = param(
+        kind="float", unit="m", doc="half the deck width, b = B/2", gt=0, le=1000
+    )
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -47,28 +50,42 @@ class Cables(Params):
 
     path: ClassVar[str] = "bridge.cables"
 
-    E: float = param(kind="float", unit="Pa", doc="Young's modulus of the cable", gt=0)
-    area: float = param(kind="float", unit="m^2", doc="steel cross-section of one cable", gt=0)
+    E: float = param(kind="float", unit="Pa", doc="Young's modulus of the cable", gt=0, le=1e13)
+    area: float = param(
+        kind="float", unit="m^2", doc="steel cross-section of one cable", gt=0, le=100
+    )
     half_spacing: float = param(
-        kind="float", unit="m", doc="half the transverse distance between the two cables", gt=0
+        kind="float",
+        unit="m",
+        doc="half the transverse distance between the two cables",
+        gt=0,
+        le=1000,
     )
     diameter: float = param(
         kind="float",
         unit="m",
         doc="cable diameter (recorded for reports; no current model uses it)",
         gt=0,
+        le=100,
     )
-    mass: float = param(kind="float", unit="kg/m", doc="mass of one cable per unit length", gt=0)
+    mass: float = param(
+        kind="float", unit="kg/m", doc="mass of one cable per unit length", gt=0, le=1e7
+    )
     horizontal_tension: float | None = param(
         kind="float",
         unit="N",
         doc="dead-load horizontal tension of one cable",
         gt=0,
+        le=1e13,
         nullable=True,
         null_means="from the dead load: H = w L^2 / (8 f) with w the weight per cable",
     )
     min_hanger: float = param(
-        kind="float", unit="m", doc="shortest hanger (cable low point above the girder)", ge=0
+        kind="float",
+        unit="m",
+        doc="shortest hanger (cable low point above the girder)",
+        ge=0,
+        le=1e4,
     )
     stretch: str = param(
         "shared",
@@ -85,6 +102,7 @@ class Cables(Params):
         unit="m",
         doc="height of the side-span cable anchorages above the girder",
         ge=0,
+        le=1e4,
         nullable=True,
         null_means="equal to min_hanger",
     )
@@ -116,11 +134,16 @@ class Bridge(Params):
         unit="m",
         doc="span lengths: side, main, side (or a single span)",
         gt=0,
+        le=1e5,
         lengths=(1, 3),
     )
-    sag: float = param(kind="float", unit="m", doc="cable sag of the main span", gt=0)
+    sag: float = param(kind="float", unit="m", doc="cable sag of the main span", gt=0, le=1e4)
     element_length: float = param(
-        kind="float", unit="m", doc="target finite-element length (spans are divided evenly)", gt=0
+        kind="float",
+        unit="m",
+        doc="target finite-element length (spans are divided evenly)",
+        gt=0,
+        le=1e4,
     )
     girder: Girder = block(Girder)
     cables: Cables = block(Cables)
@@ -194,6 +217,7 @@ class Section(Params):
         unit="m",
         doc="half chord b",
         gt=0,
+        le=1000,
         nullable=True,
         null_means="bridge.girder.half_chord",
     )
@@ -203,6 +227,7 @@ class Section(Params):
         unit="kg/m",
         doc="mass per unit length",
         gt=0,
+        le=1e7,
         nullable=True,
         null_means="girder plus both cables",
     )
@@ -212,6 +237,7 @@ class Section(Params):
         unit="kg m^2/m",
         doc="mass moment of inertia per unit length",
         gt=0,
+        le=1e10,
         nullable=True,
         null_means="bridge.girder.mass_inertia",
     )
@@ -221,6 +247,7 @@ class Section(Params):
         unit="Hz",
         doc="heave natural frequency",
         gt=0,
+        le=1000,
         nullable=True,
         null_means="first symmetric vertical mode of the bridge",
     )
@@ -230,6 +257,7 @@ class Section(Params):
         unit="Hz",
         doc="pitch natural frequency",
         gt=0,
+        le=1000,
         nullable=True,
         null_means="first symmetric torsional mode of the bridge",
     )

@@ -13,6 +13,8 @@ import copy
 import hashlib
 import json
 import os
+import stat
+import sys
 from collections.abc import Iterable
 from importlib import resources
 from pathlib import Path
@@ -22,9 +24,12 @@ from core.atomic import write_atomic
 from core.errors import InputError, Problem
 from core.session.schema import resolve_block_type
 from core.session.session import Session, validate
-from core.session.spec import Params, Spec
+from core.session.spec import Params, Spec, show_value
 
 BUNDLED_PACKAGE = "core.bundled_sessions"
+
+#: Deepest nesting of objects and lists a session file may have (a session needs ~10).
+MAX_DEPTH = 64
 
 
 def bundled_folder() -> Path:
@@ -52,12 +57,25 @@ def bundled_path(name: str) -> Path:
 
 
 def resolve_session_path(ref: str | os.PathLike[str]) -> Path:
-    """A path as given if it exists, else a bundled session of that name."""
+    """A path as given if it exists, else a bundled session of that name.
+
+    Only the path is looked at (``stat``), never opened: a path that cannot
+    be looked at (a folder on the way that is not readable) is an
+    `InputError` naming it.
+    """
     path = Path(ref)
-    if path.exists():
-        return path
     text = str(ref)
-    if os.sep not in text and "/" not in text:
+    try:
+        os.stat(path)
+    except (FileNotFoundError, NotADirectoryError):
+        pass
+    except OSError as exc:
+        raise InputError(f"{text}: cannot be read ({exc.strerror or exc})") from None
+    except ValueError as exc:  # a NUL in the path
+        raise InputError(f"{show_value(text)}: not a usable path ({exc})") from None
+    else:
+        return path
+    if text and os.sep not in text and "/" not in text:
         candidate = bundled_path(text)
         if candidate.is_file():
             return candidate
@@ -65,26 +83,101 @@ def resolve_session_path(ref: str | os.PathLike[str]) -> Path:
     raise InputError(f"{text}: no such file, and not a bundled session (bundled: {known})")
 
 
-def read_session_data(ref: str | os.PathLike[str]) -> tuple[dict[str, Any], Path]:
-    """Read the raw JSON of a session; errors name the file and the cause."""
-    path = resolve_session_path(ref)
-    if path.is_dir():
-        raise InputError(f"{path}: is a directory, not a session file")
+#: What a path that is not a regular file is, for messages.
+_FILE_KINDS = (
+    (stat.S_ISFIFO, "a FIFO"),
+    (stat.S_ISCHR, "a character device"),
+    (stat.S_ISBLK, "a block device"),
+    (stat.S_ISSOCK, "a socket"),
+)
+
+
+def _file_kind(mode: int) -> str:
+    return next((words for test, words in _FILE_KINDS if test(mode)), "not a file")
+
+
+def _read_regular(path: Path) -> bytes:
+    """The bytes of a regular file; anything else is refused without blocking.
+
+    The file is opened non-blocking and checked with ``fstat`` on the open
+    descriptor, so a FIFO (which would block until a writer comes) or a
+    device is refused, even one swapped in after a first look.
+    """
     try:
-        text = path.read_text(encoding="utf-8")
+        info = os.stat(path)
+        if stat.S_ISDIR(info.st_mode):
+            raise InputError(f"{path}: is a directory, not a session file")
+        if not stat.S_ISREG(info.st_mode):
+            raise InputError(
+                f"{path}: not a regular file ({_file_kind(info.st_mode)}); "
+                "a session is a JSON file"
+            )
+        flags = os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_CLOEXEC", 0)
+        fd = os.open(path, flags)
+    except OSError as exc:
+        raise InputError(f"{path}: cannot be read ({exc.strerror or exc})") from None
+    try:
+        if not stat.S_ISREG(os.fstat(fd).st_mode):
+            raise InputError(f"{path}: not a regular file; a session is a JSON file")
+        with os.fdopen(fd, "rb") as handle:
+            fd = -1
+            return handle.read()
+    except OSError as exc:
+        raise InputError(f"{path}: cannot be read ({exc.strerror or exc})") from None
+    finally:
+        if fd >= 0:
+            os.close(fd)
+
+
+def read_session_data(ref: str | os.PathLike[str]) -> tuple[dict[str, Any], Path]:
+    """Read the raw JSON of a session; errors name the file and the cause.
+
+    Refused with an `InputError`: a path that is not a regular file (a
+    folder, a FIFO, a device), text that is not UTF-8 or not JSON, a number
+    of more digits than Python converts, nesting deeper than `MAX_DEPTH`,
+    and JSON that is not an object.
+    """
+    path = resolve_session_path(ref)
+    raw = _read_regular(path)
+    try:
+        text = raw.decode("utf-8-sig")
     except UnicodeDecodeError:
         raise InputError(f"{path}: not a text file (UTF-8 expected)") from None
-    except OSError as exc:
-        raise InputError(f"{path}: cannot be read ({exc.strerror})") from None
     try:
         data = json.loads(text)
     except json.JSONDecodeError as exc:
         raise InputError(
             f"{path}: invalid JSON at line {exc.lineno} column {exc.colno}: {exc.msg}"
         ) from None
+    except RecursionError:
+        raise InputError(
+            f"{path}: invalid session: nested deeper than {MAX_DEPTH} levels"
+        ) from None
+    except ValueError:  # an integer longer than Python converts
+        raise InputError(
+            f"{path}: invalid JSON: a number of more than {sys.get_int_max_str_digits()} digits"
+        ) from None
     if not isinstance(data, dict):
         raise InputError(f"{path}: a session must be a JSON object")
+    if nesting_depth(data) > MAX_DEPTH:
+        raise InputError(f"{path}: invalid session: nested deeper than {MAX_DEPTH} levels")
     return data, path
+
+
+def nesting_depth(value: Any) -> int:
+    """How deeply objects and lists nest in `value` (a scalar is 0), without recursion."""
+    deepest = 0
+    stack = [(value, 1)]
+    while stack:
+        item, depth = stack.pop()
+        if not isinstance(item, dict | list):
+            continue
+        deepest = max(deepest, depth)
+        if depth > MAX_DEPTH:  # deep enough to refuse: no need to walk the rest
+            return depth
+        children = item.values() if isinstance(item, dict) else item
+        stack.extend((child, depth + 1) for child in children)
+    return deepest
 
 
 def load_session(
@@ -159,9 +252,13 @@ def type_text(key: str, text: str) -> Any:
         if isinstance(coerced, str):
             try:
                 coerced = json.loads(coerced)
-            except ValueError:
+            except (ValueError, RecursionError):
                 form = target.shorthand or "an object (JSON)"
-                raise InputError(Problem(key, f"expects {form}, got {text.strip()!r}")) from None
+                raise InputError(
+                    Problem(key, f"expects {form}, got {show_value(text.strip())}")
+                ) from None
+        if nesting_depth(coerced) > MAX_DEPTH:
+            raise InputError(Problem(key, f"nested deeper than {MAX_DEPTH} levels"))
         return coerced
     raise InputError(Problem(key, "cannot be set from the command line"))
 

@@ -20,9 +20,9 @@ class SpeedRange(Params):
     path: ClassVar[str] = "analysis.speeds"
     shorthand: ClassVar[str] = "start:stop:step (m/s)"
 
-    start: float = param(0.0, kind="float", unit="m/s", doc="first wind speed", ge=0)
+    start: float = param(0.0, kind="float", unit="m/s", doc="first wind speed", ge=0, le=1000)
     stop: float = param(100.0, kind="float", unit="m/s", doc="last wind speed", ge=0, le=1000)
-    step: float = param(1.0, kind="float", unit="m/s", doc="speed step", gt=0)
+    step: float = param(1.0, kind="float", unit="m/s", doc="speed step", gt=0, le=1000)
 
     def cross_checks(self) -> list[Problem]:
         if self.stop < self.start:
@@ -70,9 +70,9 @@ class ControlSpeeds(SpeedRange):
 
     path: ClassVar[str] = "control.speeds"
 
-    start: float = param(50.0, kind="float", unit="m/s", doc="first wind speed", ge=0)
+    start: float = param(50.0, kind="float", unit="m/s", doc="first wind speed", ge=0, le=1000)
     stop: float = param(80.0, kind="float", unit="m/s", doc="last wind speed", ge=0, le=1000)
-    step: float = param(2.0, kind="float", unit="m/s", doc="speed step", gt=0)
+    step: float = param(2.0, kind="float", unit="m/s", doc="speed step", gt=0, le=1000)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -156,11 +156,14 @@ class Control(Params):
         kind="floats",
         doc="flap counts compared by the flap-layout study",
         ge=1,
+        le=2000,
     )
     trail_num: tuple[float, ...] | None = param(
         None,
         kind="floats",
         doc="user compensator beta_t = K_t(s) alpha: numerator, highest power first",
+        ge=-1e15,
+        le=1e15,
         nullable=True,
         null_means="no user compensator",
     )
@@ -168,6 +171,8 @@ class Control(Params):
         None,
         kind="floats",
         doc="user compensator K_t(s): denominator, highest power first",
+        ge=-1e15,
+        le=1e15,
         nullable=True,
         null_means="no user compensator",
     )
@@ -175,6 +180,8 @@ class Control(Params):
         None,
         kind="floats",
         doc="user compensator beta_l = K_l(s) alpha: numerator, highest power first",
+        ge=-1e15,
+        le=1e15,
         nullable=True,
         null_means="no user compensator",
     )
@@ -182,6 +189,8 @@ class Control(Params):
         None,
         kind="floats",
         doc="user compensator K_l(s): denominator, highest power first",
+        ge=-1e15,
+        le=1e15,
         nullable=True,
         null_means="no user compensator",
     )
@@ -194,7 +203,12 @@ class Simulation(Params):
     path: ClassVar[str] = "simulation"
 
     speeds: tuple[float, ...] = param(
-        (55.0, 62.0, 70.0, 77.0), kind="floats", unit="m/s", doc="wind speeds simulated", gt=0
+        (55.0, 62.0, 70.0, 77.0),
+        kind="floats",
+        unit="m/s",
+        doc="wind speeds simulated",
+        gt=0,
+        le=1000,
     )
     design: str = param(
         "fe",

@@ -51,10 +51,10 @@ class Spec:
         elif self.kind == "str":
             text = "text"
         else:
-            lo = f"> {format_number(self.gt)}" if self.gt is not None else None
-            lo = f">= {format_number(self.ge)}" if self.ge is not None else lo
-            hi = f"< {format_number(self.lt)}" if self.lt is not None else None
-            hi = f"<= {format_number(self.le)}" if self.le is not None else hi
+            lo = f"> {format_bound(self.gt)}" if self.gt is not None else None
+            lo = f">= {format_bound(self.ge)}" if self.ge is not None else lo
+            hi = f"< {format_bound(self.lt)}" if self.lt is not None else None
+            hi = f"<= {format_bound(self.le)}" if self.le is not None else hi
             parts = [p for p in (lo, hi) if p]
             text = " and ".join(parts) if parts else "any number"
             if self.kind == "int":
@@ -81,9 +81,14 @@ class Spec:
                 return value, None
             return None, f"must be one of {self.range_text()}, got {show_value(value)}"
         if self.kind == "str":
-            if isinstance(value, str) and value.strip():
-                return value, None
-            return None, f"must be a non-empty text, got {show_value(value)}"
+            if not (isinstance(value, str) and value.strip()):
+                return None, f"must be a non-empty text, got {show_value(value)}"
+            if not is_valid_text(value):
+                return None, (
+                    "must be valid text (it holds a lone surrogate, which no file or "
+                    f"terminal can encode), got {show_value(value)}"
+                )
+            return value, None
         if self.kind == "floats":
             if not isinstance(value, list | tuple):
                 return None, f"must be a {self.range_text()}, got {show_value(value)}"
@@ -108,17 +113,29 @@ class Spec:
                 return None, f"must be an integer ({self.range_text()}), got {show_value(value)}"
             value = int(value)
         if not integer:
-            value = float(value)
+            try:
+                value = float(value)
+            except OverflowError:  # an integer beyond the float range
+                return None, (
+                    f"must be a finite number ({self.range_text()}), got {show_value(value)}"
+                )
             if not math.isfinite(value):
                 return None, f"must be a finite number ({self.range_text()}), got {value}"
-        bad = (
-            (self.gt is not None and not value > self.gt)
-            or (self.ge is not None and not value >= self.ge)
-            or (self.lt is not None and not value < self.lt)
-            or (self.le is not None and not value <= self.le)
-        )
-        if bad:
-            return None, f"must be {self.range_text()}, got {format_number(value)}"
+        violated = [
+            f"{words} {format_bound(bound)}"
+            for words, bound, ok in (
+                (">", self.gt, lambda b: value > b),
+                (">=", self.ge, lambda b: value >= b),
+                ("<", self.lt, lambda b: value < b),
+                ("<=", self.le, lambda b: value <= b),
+            )
+            if bound is not None and not ok(bound)
+        ]
+        if violated:
+            # The side the value is on the wrong side of, then the whole range if two-sided.
+            bounds = [b for b in (self.gt, self.ge, self.lt, self.le) if b is not None]
+            allowed = f" (allowed: {self.range_text()})" if len(bounds) > 1 else ""
+            return None, f"must be {violated[0]}, got {format_number(value)}{allowed}"
         return value, None
 
     def parse_text(self, text: str) -> Any:
@@ -133,7 +150,7 @@ class Spec:
         if self.kind in ("float", "int"):
             try:
                 return json.loads(stripped) if self.kind == "int" else float(stripped)
-            except ValueError:
+            except (ValueError, RecursionError):  # also an integer of over 4300 digits
                 return stripped  # check() reports the wrong type with the key
         if self.kind == "bool":
             lowered = stripped.lower()
@@ -146,7 +163,7 @@ class Spec:
             if stripped.startswith("["):
                 try:
                     return json.loads(stripped)
-                except ValueError:
+                except (ValueError, RecursionError):
                     return stripped
             items = [s for s in stripped.split(",") if s.strip()]
             try:
@@ -160,18 +177,49 @@ def format_number(value: float | int | None) -> str:
     """A limit or value as shown in messages: ``1`` for ``1.0``, else ``%g``."""
     if value is None:
         return ""
+    if isinstance(value, int) and not isinstance(value, bool) and abs(value) >= 10**15:
+        return _big_integer(value)
     if isinstance(value, float) and value.is_integer() and abs(value) < 1e15:
         return str(int(value))
     return f"{value:g}"
 
 
+def format_bound(value: float) -> str:
+    """A limit as shown in the allowed range: `format_number`, ``1e+07`` above a million."""
+    if abs(value) > 1e6:
+        return f"{value:g}"
+    return format_number(value)
+
+
+def _big_integer(value: int) -> str:
+    """A huge integer in words (printing its digits may exceed Python's limit)."""
+    digits = int(abs(value).bit_length() * 0.30103) + 1
+    if digits <= 20:
+        return f"{value:g}" if digits > 15 else str(value)
+    return f"an integer of about {digits} digits"
+
+
 def show_value(value: Any) -> str:
     """A raw value as shown in messages: JSON, cut to 60 characters."""
+    if isinstance(value, int) and not isinstance(value, bool) and abs(value) >= 10**20:
+        return _big_integer(value)
     try:
         text = json.dumps(value)
-    except (TypeError, ValueError):
-        text = repr(value)
+    except (TypeError, ValueError, RecursionError):
+        try:
+            text = repr(value)
+        except (ValueError, RecursionError):  # an integer too long to print, nested deeply
+            text = f"a {type(value).__name__} too large to show"
     return text if len(text) < 60 else text[:57] + "..."
+
+
+def is_valid_text(text: str) -> bool:
+    """Whether `text` encodes as UTF-8 (no lone surrogates from a JSON ``\\ud800``)."""
+    try:
+        text.encode("utf-8")
+    except UnicodeEncodeError:
+        return False
+    return True
 
 
 def param(default: Any = MISSING, **spec: Any) -> Any:
@@ -333,7 +381,9 @@ __all__ = [
     "block",
     "field_default",
     "field_specs",
+    "format_bound",
     "format_number",
+    "is_valid_text",
     "join_key",
     "param",
     "show_value",

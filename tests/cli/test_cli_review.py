@@ -73,3 +73,18 @@ def test_diff_results_side_by_side(tmp_path):
     result = runner.invoke(app, ["diff", str(first), "great-belt", "--json"])
     keys = [c["key"] for c in json.loads(result.stdout)["results"]]
     assert "stability.flutter_1" in keys
+
+
+def test_report_keeps_the_valid_results_beside_a_dropped_one(tmp_path):
+    target = session_with_stability(tmp_path)
+    data = json.loads(target.read_text())
+    data["results"]["modes"] = {"data": {"modes": [{"frequency_hz": float("nan")}]}}
+    target.write_text(json.dumps(data))  # NaN, as json.dumps writes it by default
+    result = runner.invoke(app, ["report", str(target)])
+    assert result.exit_code == 0, result.output
+    assert "Stability (current)" in result.stdout and "flutter 77.4 m/s" in result.stdout
+    assert "Modes (" not in result.stdout
+    assert "warning: results.modes" in result.stderr and "non-finite" in result.stderr
+    other = runner.invoke(app, ["diff", str(target), "great-belt", "--json"])
+    assert other.exit_code == 0
+    assert "stability.flutter_1" in [c["key"] for c in json.loads(other.stdout)["results"]]

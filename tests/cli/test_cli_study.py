@@ -89,3 +89,35 @@ def test_study_settings_are_checked_by_their_keys(tmp_path):
         assert words in result.stderr, result.stderr
     result = runner.invoke(app, ["study", "great-belt", "--out", str(tmp_path / "c")])
     assert result.exit_code == 2 and "--vary" in result.stderr
+
+
+def test_finished_points_are_never_wiped_without_asking(tmp_path):
+    out = tmp_path / "r.jsonl"
+    args = ["study", "great-belt", "--vary", "flaps.trail_width=2,3", "--design", "section"]
+    args += ["--speeds", "70:70:1", "--workers", "1", "--out", str(out), "--json"]
+    first = runner.invoke(app, args)
+    assert first.exit_code == 0, first.output
+    before = out.read_bytes()
+    again = runner.invoke(app, args)
+    assert again.exit_code == 2 and "--out" in again.stderr and "resume" in again.stderr
+    assert out.read_bytes() == before
+    fresh = runner.invoke(app, [*args, "--overwrite"])
+    assert fresh.exit_code == 0, fresh.output
+    backups = list(tmp_path.glob("r.jsonl.*.bak"))
+    assert len(backups) == 1 and backups[0].read_bytes() == before
+    assert "backup" in fresh.stderr or "kept" in fresh.stderr
+
+
+def test_bad_study_inputs_exit_2_fast(tmp_path):
+    import time
+
+    base = ["study", "great-belt", "--out", str(tmp_path / "x.jsonl")]
+    for extra, words in (
+        (["--vary", "flaps.lead_width=nan,1"], "flaps.lead_width"),
+        (["--vary", "flaps.count=5,7", "--scheduler", "not a url"], "--scheduler"),
+    ):
+        clock = time.perf_counter()
+        result = runner.invoke(app, [*base, *extra])
+        assert result.exit_code == 2, (extra, result.output)
+        assert words in result.stderr and "Traceback" not in result.output
+        assert time.perf_counter() - clock < 5
