@@ -23,12 +23,12 @@ class Girder(Params):
     E: float = param(kind="float", unit="Pa", doc="Young's modulus", gt=0, le=1e13)
     G: float = param(kind="float", unit="Pa", doc="shear modulus", gt=0, le=1e13)
     I_vertical: float = param(
-        kind="float", unit="m^4", doc="second moment of area for vertical bending", gt=0, le=1e6
+        kind="float", unit="m^4", doc="second moment of area for vertical bending", gt=0, le=1e13
     )
     I_lateral: float = param(
-        kind="float", unit="m^4", doc="second moment of area for lateral bending", gt=0, le=1e6
+        kind="float", unit="m^4", doc="second moment of area for lateral bending", gt=0, le=1e13
     )
-    J: float = param(kind="float", unit="m^4", doc="St Venant torsion constant", gt=0, le=1e6)
+    J: float = param(kind="float", unit="m^4", doc="St Venant torsion constant", gt=0, le=1e13)
     mass: float = param(
         kind="float", unit="kg/m", doc="girder mass per unit length, without cables", gt=0, le=1e7
     )

@@ -21,6 +21,7 @@ Modules, lowest first:
 - `plan`: a checked study with its fingerprints (`plan_study`).
 - `store`: the JSON-lines results file (`ResultsFile`, `read_records`),
   resume (`is_final`) and `load_study`.
+- `cluster`: local clusters, scheduler addresses, live workers.
 - `runner`: `run_study` on a local cluster (`local_cluster`), an existing
   scheduler or a plain loop.
 
@@ -28,6 +29,7 @@ Importing `core.study` pulls in neither Dask nor ``click``.
 """
 
 from core.study.blas import BLAS_ENV, blas_threads, current_blas_threads
+from core.study.cluster import local_cluster, worker_info
 from core.study.grid import (
     MAX_POINTS,
     MAX_VALUES,
@@ -48,7 +50,7 @@ from core.study.provenance import (
     point_fingerprint,
     study_fingerprint,
 )
-from core.study.runner import StudyProgress, local_cluster, run_study, worker_info
+from core.study.runner import StudyProgress, run_study
 from core.study.settings import SETTINGS, design_problems, normalize_settings, resolve_settings
 from core.study.store import (
     ResultsFile,

@@ -20,17 +20,14 @@ from __future__ import annotations
 
 import contextlib
 import functools
-import logging
 import os
-import re
-import socket
 import threading
 import time
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from typing import Any
 
 from core.errors import Cancelled, InputError, Problem
-from core.study.blas import BLAS_ENV
+from core.study import cluster
 from core.study.grid import Point
 from core.study.plan import plan_study
 from core.study.point import blank_record, error_text, run_point
@@ -45,141 +42,10 @@ from core.study.store import (
     survey,
 )
 
-#: How long to try to reach a scheduler, and to wait for its first worker (s);
-#: a running study with no worker alive for `WORKER_WAIT` seconds stops.
-CONNECT_TIMEOUT = 10.0
-WORKER_WAIT = 60.0
-
-#: The protocols of a Dask address (``tcp://host:port``; a bare ``host:port`` is tcp).
-SCHEDULER_PROTOCOLS = ("tcp", "tls", "inproc", "ucx", "ws", "wss")
-_HOST = re.compile(r"[A-Za-z0-9_.-]+")
-_IPV6 = re.compile(r"[0-9A-Fa-f:.]+(%[A-Za-z0-9_.-]+)?")
-_PORT = re.compile(r"[0-9]{1,5}")
-_INPROC = re.compile(r"[\x21-\x7e]+")  # printable, no blank
-_ADDRESS_FORMS = "use tcp://host:port (or tls://host:port, inproc://..., host:port)"
-
 #: ``progress(done, running, failed, total)``: ``done`` counts every point with
 #: a record (ok or failed, resumed ones included), ``failed`` those that failed,
 #: ``running`` the points in flight (at most one per worker thread).
 StudyProgress = Callable[[int, int, int, int], None]
-
-
-def local_cluster(workers: int, *, processes: bool = True) -> Any:
-    """A Dask LocalCluster on loopback: `workers` single-threaded workers, BLAS limited.
-
-    ``processes=False`` gives thread workers in this process (for a caller that
-    cannot fork, like the Textual app; LAPACK releases the GIL).
-    """
-    from distributed import LocalCluster
-
-    if not processes:  # in-process workers talk over inproc://, no network at all
-        return LocalCluster(
-            n_workers=workers, threads_per_worker=1, processes=False, dashboard_address=None
-        )
-    return LocalCluster(
-        n_workers=workers,
-        threads_per_worker=1,
-        processes=True,
-        host="127.0.0.1",
-        dashboard_address=None,
-        silence_logs=logging.CRITICAL,
-        env=dict(BLAS_ENV),
-    )
-
-
-def scheduler_problem(address: Any) -> str | None:
-    """What is wrong with a scheduler address, or ``None`` when it has a Dask address's form.
-
-    Accepted: ``PROTOCOL://host:port`` (protocols `SCHEDULER_PROTOCOLS`; an
-    IPv6 host in brackets, ``tcp://[::1]:8786``), ``inproc://NAME`` and a bare
-    ``host:port`` (tcp).  The port is 1-65535; no blanks or control
-    characters anywhere.  Only the form is checked here, nothing is contacted.
-    """
-    if not isinstance(address, str):
-        return f"must be text like tcp://host:port, got {type(address).__name__}"
-    shown = repr(address if len(address) <= 80 else address[:77] + "...")
-    if not address.strip():
-        return f"is empty: {_ADDRESS_FORMS}"
-
-    def bad(why: str) -> str:
-        return f"{shown} is not a scheduler address ({why}): {_ADDRESS_FORMS}"
-
-    if not address.isprintable() or any(c.isspace() for c in address):
-        return bad("blank or control characters")
-    protocol, separator, rest = address.partition("://")
-    if not separator:
-        protocol, rest = "tcp", address
-    elif protocol not in SCHEDULER_PROTOCOLS:
-        return bad(f"unknown protocol {protocol!r}; known: {', '.join(SCHEDULER_PROTOCOLS)}")
-    if protocol == "inproc":
-        return None if _INPROC.fullmatch(rest) else bad("inproc:// needs a name")
-    if rest.startswith("["):
-        close = rest.find("]")
-        host = rest[1:close] if close > 0 else ""
-        if close < 0 or not _IPV6.fullmatch(host) or not rest[close + 1 :].startswith(":"):
-            return bad("an IPv6 host is [address]:port")
-        port = rest[close + 2 :]
-    else:
-        host, colon, port = rest.rpartition(":")
-        if not colon:
-            return bad("no port")
-        if not _HOST.fullmatch(host):
-            return bad("no host" if not host else f"bad host {host!r}")
-    if not _PORT.fullmatch(port) or not 1 <= int(port) <= 65535:
-        return bad(f"the port must be a number 1-65535, got {port!r}")
-    return None
-
-
-def _host_port(address: str) -> tuple[str, int] | None:
-    """Host and port of a well-formed TCP-based address (tcp, tls, ws, wss); else ``None``."""
-    protocol, separator, rest = address.partition("://")
-    if not separator:
-        protocol, rest = "tcp", address
-    if protocol not in ("tcp", "tls", "ws", "wss"):
-        return None
-    host, _, port = rest.rpartition(":")
-    return host.strip("[]"), int(port)
-
-
-def _probe(address: str) -> None:
-    """Open and close a TCP connection to the scheduler: a refused one or a bad host fails at once.
-
-    `distributed.Client` retries a refused connection until its timeout; this
-    probe gives the cause (``Connection refused``, an unknown host) without
-    the wait.  Only a host that does not answer takes `CONNECT_TIMEOUT`.
-    """
-    target = _host_port(address)
-    if target is None:
-        return
-    try:
-        with socket.create_connection(target, timeout=CONNECT_TIMEOUT):
-            pass
-    except OSError as exc:
-        cause = exc.strerror or str(exc) or type(exc).__name__
-        if isinstance(exc, TimeoutError):
-            cause = f"no answer within {CONNECT_TIMEOUT:g} s"
-        raise InputError(
-            Problem(
-                "scheduler",
-                f"cannot connect to {address}: {cause} (is a Dask scheduler running there?)",
-            )
-        ) from None
-
-
-def cores_note(workers: int, cores: int | None) -> str | None:
-    """The note for a local cluster with more workers than cores (``None`` otherwise)."""
-    if cores is None or workers <= cores:
-        return None
-    unit = "core" if cores == 1 else "cores"
-    return f"{workers} workers on {cores} {unit}: each point runs slower; the study is not faster"
-
-
-def alive_threads(client: Any) -> int:
-    """Worker threads the scheduler has now; 0 when it cannot say (lost, closing)."""
-    try:
-        return int(sum(client.nthreads().values()))
-    except Exception:
-        return 0
 
 
 def _plural(count: int, word: str) -> str:
@@ -209,14 +75,6 @@ def _check_results_file(path: Any, *, resume: bool, overwrite: bool) -> Any:
             )
 
     return check
-
-
-def _check_configured_address(address: str | None, source: str = "DASK_SCHEDULER_ADDRESS") -> None:
-    """`InputError` naming ``scheduler`` for a malformed address from the environment or config."""
-    if address:
-        problem = scheduler_problem(address)
-        if problem:
-            raise InputError(Problem("scheduler", f"{problem} (from {source})"))
 
 
 def _worker_failure(point: Point, fingerprint: str, reason: str) -> dict[str, Any]:
@@ -317,7 +175,7 @@ def run_study(
         results file in use by another study, holding finished points (without
         ``resume`` or ``overwrite``) or holding something else than records.
 
-    A study whose workers all die (no worker alive for `WORKER_WAIT` s) stops
+    A study whose workers all die (no worker alive for `cluster.WORKER_WAIT` s) stops
     and returns what is done with ``workers_lost=True`` and a note; its other
     points are ``pending`` and ``resume`` continues.
     """
@@ -339,11 +197,11 @@ def run_study(
             )
         )
     if scheduler is not None:
-        problem = scheduler_problem(scheduler)
+        problem = cluster.scheduler_problem(scheduler)
         if problem:
             raise InputError(Problem("scheduler", problem))
     elif not direct and client is None and workers is None:
-        _check_configured_address(os.environ.get("DASK_SCHEDULER_ADDRESS"))
+        cluster._check_configured_address(os.environ.get("DASK_SCHEDULER_ADDRESS"))
     plan = plan_study(base_data, varies, settings)
     total = len(plan.points)
     result = StudyResult(
@@ -488,122 +346,6 @@ def _call(
     return task(data, settings, params=params)
 
 
-def _ignore_sigint() -> None:
-    """In a local worker: ctrl-c at the terminal is the study's to handle, not the worker's."""
-    import signal
-
-    with contextlib.suppress(ValueError):  # not the main thread
-        signal.signal(signal.SIGINT, signal.SIG_IGN)
-
-
-def worker_info() -> dict[str, Any]:
-    """What a worker reports before a study: engine version, BLAS settings, process."""
-    return {
-        "engine": engine_version(),
-        "blas_env": {name: os.environ.get(name) for name in BLAS_ENV},
-        "host": socket.gethostname(),
-        "pid": os.getpid(),
-    }
-
-
-def _connect(
-    workers: int | None, scheduler: str | None, client: Any, result: StudyResult
-) -> tuple[Any, contextlib.ExitStack]:
-    """A Dask client (and what to close): given, remote or a new local cluster."""
-    import dask
-    from distributed import Client
-
-    stack = contextlib.ExitStack()
-    if client is not None:
-        result.scheduler = getattr(client.scheduler, "address", None)
-        return client, stack
-    address = (
-        scheduler
-        or os.environ.get("DASK_SCHEDULER_ADDRESS")
-        or dask.config.get("scheduler-address", None)
-    )
-    if address and workers is None:
-        if not scheduler:
-            _check_configured_address(address, "DASK_SCHEDULER_ADDRESS or the Dask configuration")
-        _probe(address)
-        try:
-            remote = Client(address, timeout=CONNECT_TIMEOUT, set_as_default=False)
-        except Exception as exc:  # OSError, TimeoutError, or a ValueError of the address
-            raise InputError(
-                Problem(
-                    "scheduler",
-                    f"cannot connect to {address}: {error_text(exc)} "
-                    "(is a Dask scheduler running there?)",
-                )
-            ) from None
-        stack.callback(remote.close)
-        result.scheduler = address
-        return remote, stack
-    n = int(workers or os.cpu_count() or 1)
-    note = cores_note(n, os.cpu_count())
-    if note:
-        result.notes.append(note)
-    try:
-        cluster = local_cluster(n)
-        stack.callback(cluster.close)
-        local = Client(cluster, set_as_default=False)
-        stack.callback(local.close)
-    except BaseException:
-        stack.close()
-        raise
-    with contextlib.suppress(Exception):
-        local.run(_ignore_sigint)
-    result.scheduler = cluster.scheduler_address
-    return local, stack
-
-
-def _wait_for_workers(client: Any, cancel: threading.Event | None) -> None:
-    """Wait up to `WORKER_WAIT` seconds for a scheduler to have a worker."""
-    deadline = time.monotonic() + WORKER_WAIT
-    while not client.nthreads():
-        if cancel is not None and cancel.is_set():
-            return
-        if time.monotonic() > deadline:
-            raise InputError(
-                Problem(
-                    "scheduler",
-                    f"{client.scheduler.address} has no workers (waited {WORKER_WAIT:g} s); "
-                    "start some with `dask worker ADDRESS --nthreads 1`",
-                )
-            )
-        time.sleep(0.2)
-
-
-def _check_workers(client: Any, result: StudyResult) -> None:
-    """Workers must import this engine; different versions are noted."""
-    try:
-        info = client.run(worker_info)
-    except Exception as exc:
-        raise InputError(
-            Problem(
-                "scheduler",
-                "the workers cannot run flaptui's engine (install flaptui, the same "
-                f"version, on every worker): {error_text(exc)}",
-            )
-        ) from None
-    result.workers = sum(client.nthreads().values()) if info else 0
-    mine = engine_version()
-    other = sorted({w["engine"] for w in info.values() if w.get("engine") != mine})
-    if other:
-        result.notes.append(
-            f"workers run another engine version ({', '.join(other)}; here {mine}): "
-            "install the same flaptui everywhere"
-        )
-    threaded = sorted(
-        addr for addr, w in info.items() if w["blas_env"].get("OPENBLAS_NUM_THREADS") != "1"
-    )
-    if threaded:
-        result.notes.append(
-            f"{len(threaded)} worker(s) without OPENBLAS_NUM_THREADS=1; run_point limits "
-            "OpenBLAS itself, but start workers with it set (docs/studies.md)"
-        )
-
-
 def _run_dask(
     todo: list[tuple[Point, str]],
     settings: dict[str, Any],
@@ -624,12 +366,12 @@ def _run_dask(
 
     if cancel is not None and cancel.is_set():
         return
-    dask_client, stack = _connect(workers, scheduler, client, result)
+    dask_client, stack = cluster._connect(workers, scheduler, client, result)
     with stack:
-        _wait_for_workers(dask_client, cancel)
+        cluster._wait_for_workers(dask_client, cancel)
         if cancel is not None and cancel.is_set():
             return
-        _check_workers(dask_client, result)
+        cluster._check_workers(dask_client, result)
         begin()
         token = os.urandom(4).hex()
         futures = dask_client.map(
@@ -643,7 +385,7 @@ def _run_dask(
         pending: dict[Any, tuple[Point, str]] = dict(zip(futures, todo, strict=True))
         threads_at = 0.0
         threads = max(result.workers, 1)
-        poll = min(1.0, WORKER_WAIT / 4)
+        poll = min(1.0, cluster.WORKER_WAIT / 4)
         alive_at = time.monotonic()  # the last time the scheduler had a worker
         waiting = as_completed(list(pending), loop=dask_client.loop)
         try:
@@ -655,10 +397,10 @@ def _run_dask(
                     now = time.monotonic()
                     if now - threads_at > poll:
                         threads_at = now
-                        alive = alive_threads(dask_client)
+                        alive = cluster.alive_threads(dask_client)
                         if alive:
                             threads, alive_at = alive, now
-                        elif now - alive_at > WORKER_WAIT:
+                        elif now - alive_at > cluster.WORKER_WAIT:
                             # every worker died (or the scheduler is gone): the
                             # pending tasks would wait for ever; stop, keep what is done
                             result.workers_lost = True

@@ -706,7 +706,7 @@ def test_study_on_an_existing_scheduler(base, tmp_path, reference, scheduler_add
 
 
 def test_unreachable_scheduler_is_an_input_error(base, tmp_path, monkeypatch):
-    monkeypatch.setattr("core.study.runner.CONNECT_TIMEOUT", 1.0)
+    monkeypatch.setattr("core.study.cluster.CONNECT_TIMEOUT", 1.0)
     with socket.socket() as sock:
         sock.bind(("127.0.0.1", 0))
         port = sock.getsockname()[1]  # nothing listens once closed

@@ -124,7 +124,7 @@ def test_a_backup_never_overwrites_another(base, three, monkeypatch):
 
 def test_overwrite_backs_up_only_when_a_point_runs(base, three, monkeypatch):
     """A study that stops before its first point (no scheduler) leaves the file where it was."""
-    monkeypatch.setattr("core.study.runner.CONNECT_TIMEOUT", 0.5)
+    monkeypatch.setattr("core.study.cluster.CONNECT_TIMEOUT", 0.5)
     before = three.read_bytes()
     with pytest.raises(InputError, match="cannot connect"):
         run_study(base, THREE, FAST, out_path=three, scheduler="tcp://127.0.0.1:9", overwrite=True)
@@ -291,7 +291,7 @@ def test_a_bad_scheduler_address_from_the_environment_is_refused(base, tmp_path,
 
 
 def test_good_scheduler_addresses_pass_the_check():
-    from core.study.runner import scheduler_problem
+    from core.study.cluster import scheduler_problem
 
     for address in (
         "tcp://10.0.0.1:8786",
@@ -307,7 +307,7 @@ def test_good_scheduler_addresses_pass_the_check():
 def test_an_unreachable_scheduler_fails_fast_with_the_address_and_cause(
     base, tmp_path, monkeypatch
 ):
-    monkeypatch.setattr("core.study.runner.CONNECT_TIMEOUT", 0.5)
+    monkeypatch.setattr("core.study.cluster.CONNECT_TIMEOUT", 0.5)
     start = time.monotonic()
     with pytest.raises(InputError) as info:
         run_study(base, THREE, FAST, out_path=tmp_path / "s.jsonl", scheduler="nohost.invalid:1")
@@ -335,12 +335,12 @@ def test_a_study_whose_workers_all_died_stops(base, tmp_path, monkeypatch):
     """No worker alive for WORKER_WAIT seconds: stop, keep what is done, say so."""
     from distributed import Client
 
-    import core.study.runner as runner
+    import core.study.cluster as cluster
 
-    monkeypatch.setattr(runner, "WORKER_WAIT", 0.3)
+    monkeypatch.setattr(cluster, "WORKER_WAIT", 0.3)
     started = threading.Event()
-    real = runner.alive_threads
-    monkeypatch.setattr(runner, "alive_threads", lambda c: 0 if started.is_set() else real(c))
+    real = cluster.alive_threads
+    monkeypatch.setattr(cluster, "alive_threads", lambda c: 0 if started.is_set() else real(c))
 
     def progress(done, running, failed, total):
         if done >= 1:
@@ -371,9 +371,9 @@ def test_a_study_whose_workers_all_died_stops(base, tmp_path, monkeypatch):
 
 
 def test_more_workers_than_cores_is_noted(base, tmp_path, monkeypatch):
-    import core.study.runner as runner
+    import core.study.cluster as cluster
 
-    monkeypatch.setattr(runner, "local_cluster", lambda n: local_cluster(n, processes=False))
+    monkeypatch.setattr(cluster, "local_cluster", lambda n: local_cluster(n, processes=False))
     monkeypatch.setattr(os, "cpu_count", lambda: 1)
     result = run_study(base, THREE, FAST, out_path=tmp_path / "a.jsonl", workers=2, task=quick)
     assert result.complete and result.workers == 2
@@ -385,7 +385,7 @@ def test_more_workers_than_cores_is_noted(base, tmp_path, monkeypatch):
 
 
 def test_the_cores_note_names_the_counts():
-    from core.study.runner import cores_note
+    from core.study.cluster import cores_note
 
     assert (
         cores_note(12, 2)
