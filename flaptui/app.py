@@ -7,16 +7,32 @@ results with the plotting layer shared with the CLI (`flaptui.plots`).  It
 holds no numerics of its own.
 
 Workers never touch widgets: they post typed messages (`JobProgress`,
-`JobDone`, `JobFailed`) that the app handles on its own thread.
+`JobDone`, `JobFailed`) that the app handles on its own thread.  Each
+message carries the session it was started for (`generation`): after
+another session is opened, a late result is dropped, never shown.
+
+The app never loses what the user has:
+
+- stored results that are not valid are dropped on load with a notification
+  naming each (`core.session.clean_results`); the parameters still load;
+- a save that fails for any reason says why and keeps the edits (still
+  unsaved); a save over a file another program changed since it was read or
+  written asks Overwrite / Save as / Reload (`flaptui.files.FileStamp`);
+- a recovery copy is written while editing (`flaptui.files`), and one newer
+  than the file being opened is offered: Restore / Discard / Keep both; it is
+  never written over before the user has chosen.
+
+The dialogs are in `flaptui.screens`, the result views in `flaptui.views`.
 """
 
 from __future__ import annotations
 
 import copy
+import dataclasses
 import json
-import os
 import threading
 import time
+import uuid
 from pathlib import Path
 from typing import Any
 
@@ -27,12 +43,9 @@ from textual.command import DiscoveryHit, Hit, Hits, Provider
 from textual.containers import Horizontal, Vertical, VerticalScroll
 from textual.css.query import NoMatches
 from textual.message import Message
-from textual.screen import ModalScreen
 from textual.widgets import (
-    Button,
     Checkbox,
     DataTable,
-    DirectoryTree,
     Footer,
     Header,
     Input,
@@ -54,10 +67,11 @@ from core.session import (
     Spec,
     bundled_folder,
     bundled_path,
+    clean_results,
     field_specs,
-    fingerprint,
     get_path,
     read_session_data,
+    resolve_session_path,
     save_session,
     set_origin,
     set_path,
@@ -65,6 +79,21 @@ from core.session import (
     write_atomic,
 )
 from flaptui import plots
+from flaptui.files import (
+    FileStamp,
+    full_path,
+    is_recovery_copy,
+    keep_copy,
+    last_session,
+    recovery_path,
+    remember_session,
+    same_file,
+    target_problem,
+    untitled_copies,
+    write_kept,
+)
+from flaptui.screens import ChoiceScreen, ConfirmScreen, HelpScreen, PathScreen, plain
+from flaptui.views import CONTROL_JOBS, EMPTY_TEXT, JOBS, ResultViews
 
 #: Form tabs: title and the key prefixes they hold.
 FORM_GROUPS = [
@@ -79,9 +108,6 @@ FORM_GROUPS = [
     ("Simulation", "simulation", ()),
 ]
 
-#: The jobs the app runs, by name, with the words it shows (from the engine's registry).
-JOBS = {name: job.title for name, job in REGISTRY.items() if job.stored}
-
 #: Function keys of the jobs that have one (shown in the palette).
 KEYS = {
     "modes": " (F5)",
@@ -91,63 +117,37 @@ KEYS = {
     "simulation": " (F10)",
 }
 
-#: The jobs whose results are shown on the Control tab.
-CONTROL_JOBS = ("robust", "controller", "layout", "simulation")
-
-
-def state_file() -> Path:
-    root = Path(os.environ.get("XDG_CONFIG_HOME", Path.home() / ".config"))
-    return root / "flaptui" / "state.json"
-
-
-def recovery_folder() -> Path:
-    root = Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache"))
-    return root / "flaptui" / "recovery"
-
-
-def last_session() -> Path | None:
-    """The session the app had open last time, if it still exists."""
-    try:
-        path = Path(json.loads(state_file().read_text())["last_session"])
-    except (OSError, ValueError, KeyError, TypeError):
-        return None
-    return path if path.is_file() else None
-
-
-def remember_session(path: Path) -> None:
-    target = state_file()
-    try:
-        target.parent.mkdir(parents=True, exist_ok=True)
-        write_atomic(target, json.dumps({"last_session": str(path.resolve())}) + "\n")
-    except (OSError, InputError):
-        pass  # remembering is a convenience, never a reason to fail
-
-
 # --------------------------------------------------------------------------
 # Messages from the workers
 # --------------------------------------------------------------------------
 
 
-class JobProgress(Message):
+class JobMessage(Message):
+    """A message of a job's worker; `generation` is the session it ran for."""
+
+    generation = 0
+
+
+class JobProgress(JobMessage):
     def __init__(self, job: str, done: int, total: int, text: str) -> None:
         super().__init__()
         self.job, self.done, self.total, self.text = job, done, total, text
 
 
-class JobDone(Message):
+class JobDone(JobMessage):
     def __init__(self, job: str, record: dict) -> None:
         super().__init__()
         self.job, self.record = job, record
         self.result = record["data"]
 
 
-class StudyUpdate(Message):
+class StudyUpdate(JobMessage):
     def __init__(self, data: dict) -> None:
         super().__init__()
         self.data = data
 
 
-class JobFailed(Message):
+class JobFailed(JobMessage):
     def __init__(self, job: str, error: str, cancelled: bool = False) -> None:
         super().__init__()
         self.job, self.error, self.cancelled = job, error, cancelled
@@ -166,6 +166,34 @@ def value_text(value: Any) -> str:
     if isinstance(value, float):
         return f"{value:g}"
     return str(value)
+
+
+def display_values(data: dict[str, Any]) -> dict[str, Any]:
+    """The values the forms show: defaults filled in, invalid values as they are.
+
+    Invalid data (a restored recovery copy with a half-typed value) is shown
+    too: the invalid keys keep their raw values and are marked by `revalidate`.
+    """
+    try:
+        return validate(data).to_dict()
+    except InputError as exc:
+        bad = [p.path for p in exc.problems if p.path]
+    trimmed = copy.deepcopy(data)
+    for key in bad:
+        *parents, leaf = key.split(".")
+        node = get_path(trimmed, ".".join(parents)) if parents else trimmed
+        if isinstance(node, dict):
+            node.pop(leaf, None)
+    try:
+        shown = validate(trimmed).to_dict()
+    except InputError:
+        shown = copy.deepcopy(data)
+    missing = object()
+    for key in bad:
+        value = get_path(data, key, missing)
+        if value is not missing:
+            set_path(shown, key, value)
+    return shown
 
 
 class ParamField(Vertical):
@@ -219,120 +247,6 @@ class ParamField(Vertical):
 
 
 # --------------------------------------------------------------------------
-# Screens: help, confirmation, open, save as
-# --------------------------------------------------------------------------
-
-
-class HelpScreen(ModalScreen[None]):
-    BINDINGS = [Binding("escape,f1,q", "dismiss", "Close")]
-    DEFAULT_CSS = """
-    HelpScreen { align: center middle; }
-    HelpScreen > VerticalScroll { width: 76; height: 22; border: thick $primary; padding: 0 1; }
-    """
-
-    def compose(self) -> ComposeResult:
-        rows = "\n".join(
-            f"  {key:<10} {text}"
-            for key, text in (
-                ("F5", "Run modal analysis"),
-                ("F6", "Run stability analysis"),
-                ("F7", "Build the control plant (flaps in, deck pitch out)"),
-                ("F9", "Run robust design (control.design over control.speeds)"),
-                ("F10", "Run time simulation at simulation.speeds"),
-                ("F8", "Cancel the running analysis"),
-                ("ctrl+s F2", "Save session"),
-                ("F3", "Save session as"),
-                ("ctrl+o F4", "Open session"),
-                ("ctrl+n", "New session (from the Great Belt template)"),
-                ("ctrl+p", "Command palette: every action by name"),
-                ("F1", "This help"),
-                ("ctrl+q", "Quit"),
-                ("tab", "Next field; arrows move in tables and tabs"),
-            )
-        )
-        yield VerticalScroll(
-            Static(
-                "[b]flaptui keys[/b]\n\n" + rows + "\n\nEdit a field: invalid values are marked"
-                " with the reason and the allowed range; analyses start only when every"
-                " field is valid. Results show OUT OF DATE after a parameter changes.\n\n"
-                "escape closes this help."
-            )
-        )
-
-
-class ConfirmScreen(ModalScreen[bool]):
-    BINDINGS = [Binding("escape", "cancel", "No")]
-    DEFAULT_CSS = """
-    ConfirmScreen { align: center middle; }
-    ConfirmScreen > Vertical { width: 60; height: auto; border: thick $warning; padding: 1; }
-    ConfirmScreen Horizontal { height: auto; }
-    """
-
-    def __init__(self, question: str) -> None:
-        super().__init__()
-        self.question = question
-
-    def compose(self) -> ComposeResult:
-        with Vertical():
-            yield Static(self.question)
-            with Horizontal():
-                yield Button("Yes, discard", variant="error", id="yes")
-                yield Button("No", variant="primary", id="no")
-
-    def on_mount(self) -> None:
-        self.query_one("#no", Button).focus()
-
-    @on(Button.Pressed)
-    def answer(self, event: Button.Pressed) -> None:
-        self.dismiss(event.button.id == "yes")
-
-    def action_cancel(self) -> None:
-        self.dismiss(False)
-
-
-class PathScreen(ModalScreen[Path | None]):
-    """Pick a file (open) or type a path (save as), starting in `sessions/`."""
-
-    BINDINGS = [Binding("escape", "cancel", "Cancel")]
-    DEFAULT_CSS = """
-    PathScreen { align: center middle; }
-    PathScreen > Vertical { width: 90%; height: 80%; border: thick $primary; padding: 0 1; }
-    PathScreen DirectoryTree { height: 1fr; }
-    PathScreen Horizontal { height: auto; }
-    """
-
-    def __init__(self, title: str, start: Path, default: str = "") -> None:
-        super().__init__()
-        self.title_text, self.start, self.default = title, start, default
-
-    def compose(self) -> ComposeResult:
-        with Vertical():
-            yield Static(f"[b]{self.title_text}[/b]  (type a path or pick a file; escape cancels)")
-            yield DirectoryTree(self.start)
-            yield Input(value=self.default, placeholder="path/to/session.json", id="path")
-            with Horizontal():
-                yield Button("OK", variant="primary", id="ok")
-                yield Button("Cancel", id="cancel")
-
-    def on_mount(self) -> None:
-        self.query_one("#path", Input).focus()
-
-    @on(DirectoryTree.FileSelected)
-    def picked(self, event: DirectoryTree.FileSelected) -> None:
-        self.query_one("#path", Input).value = str(event.path)
-
-    @on(Input.Submitted, "#path")
-    @on(Button.Pressed, "#ok")
-    def accept(self) -> None:
-        text = self.query_one("#path", Input).value.strip()
-        self.dismiss(Path(text) if text else None)
-
-    @on(Button.Pressed, "#cancel")
-    def action_cancel(self) -> None:
-        self.dismiss(None)
-
-
-# --------------------------------------------------------------------------
 # Command palette
 # --------------------------------------------------------------------------
 
@@ -375,7 +289,7 @@ class FlaptuiCommands(Provider):
 # --------------------------------------------------------------------------
 
 
-class FlaptuiApp(App):
+class FlaptuiApp(ResultViews, App):
     """flaptui: edit a session, run analyses in the background, read the results."""
 
     TITLE = "flaptui"
@@ -424,6 +338,10 @@ class FlaptuiApp(App):
         self.initial = Path(path) if path else None
         self.robust_history: list[dict] = []  # earlier robust designs, overlaid
         self._recovery_timer = None
+        self.instance = uuid.uuid4().hex[:12]  # names this app's untitled recovery copy
+        self.generation = 0  # counts the sessions loaded; a job's messages carry its own
+        self.stamp: FileStamp | None = None  # the open file as last read or written
+        self.recovery_held = False  # a recovery copy waits for the user's choice
 
     # ---- layout
 
@@ -432,25 +350,22 @@ class FlaptuiApp(App):
         """The main screen: widgets are found there even while a dialog is open."""
         return self.screen_stack[0]
 
+    def banner(self, widget_id: str, classes: str = "banner") -> Static:
+        return Static(EMPTY_TEXT[widget_id], id=widget_id[1:], classes=classes, markup=False)
+
     def compose(self) -> ComposeResult:
         yield Header()
         with TabbedContent(id="main", initial="parameters"):
             with TabPane("Parameters", id="parameters"):
-                yield Static("", id="validity", classes="banner")
+                yield Static("", id="validity", classes="banner", markup=False)
                 yield TabbedContent(id="forms")
             with TabPane("Modes", id="modes"):
-                yield Static(
-                    "No modal analysis yet: F5 runs it.", id="modes-banner", classes="banner"
-                )
+                yield self.banner("#modes-banner")
                 yield DataTable(id="modes-table", cursor_type="row")
                 yield PlotextPlot(id="modes-plot")
             with TabPane("Stability", id="stability"):
-                yield Static(
-                    "No stability analysis yet: F6 runs it.",
-                    id="stability-banner",
-                    classes="banner",
-                )
-                yield Static("", id="summary")
+                yield self.banner("#stability-banner")
+                yield self.banner("#summary", classes="")
                 yield DataTable(id="critical-table", cursor_type="row")
                 with TabbedContent(id="stability-plots"):
                     with TabPane("Root locus", id="plot-locus"):
@@ -462,26 +377,17 @@ class FlaptuiApp(App):
                     with TabPane("Mode shape", id="plot-shape"):
                         yield PlotextPlot(id="shape-plot")
             with TabPane("Plant", id="plant"):
-                yield Static(
-                    "No plant yet: F7 builds it at control.plant_speed with the flaps form.",
-                    id="plant-banner",
-                    classes="banner",
-                )
-                yield Static("", id="plant-summary", classes="banner")
+                yield self.banner("#plant-banner")
+                yield self.banner("#plant-summary")
                 with TabbedContent(id="plant-plots"):
                     with TabPane("Poles", id="plot-poles"):
                         yield PlotextPlot(id="poles-plot")
                     with TabPane("Frequency response", id="plot-response"):
                         yield PlotextPlot(id="response-plot")
             with TabPane("Control", id="control"):
-                yield Static(
-                    "F9 robust design, F10 simulation; the palette (ctrl+p) has the controller"
-                    " map and the flap-layout study.",
-                    id="control-help",
-                    classes="banner",
-                )
-                for job in ("robust", "controller", "layout", "simulation"):
-                    yield Static("", id=f"{job}-banner", classes="banner")
+                yield self.banner("#control-help")
+                for job in CONTROL_JOBS:
+                    yield self.banner(f"#{job}-banner")
                 with TabbedContent(id="control-plots"):
                     with TabPane("Robustness", id="plot-robust"):
                         yield PlotextPlot(id="robust-plot")
@@ -508,36 +414,65 @@ class FlaptuiApp(App):
                         id="study-vary",
                     )
                     yield Input(value="2", placeholder="workers", id="study-workers")
-                yield Static("", id="study-banner", classes="banner")
+                yield self.banner("#study-banner")
                 yield DataTable(id="study-table", cursor_type="row")
                 yield PlotextPlot(id="study-plot")
         with Horizontal(id="status-bar"):
-            yield Static("ready", id="status")
+            yield Static("ready", id="status", markup=False)
             yield ProgressBar(id="progress", show_eta=False)
             yield Static("", id="elapsed")
         yield Footer()
 
+    def notify(self, message: str, *, markup: bool = False, **options: Any) -> None:
+        """A notification; its text (paths, names, messages) is shown as it is."""
+        super().notify(plain(message), markup=markup, **options)
+
     async def on_mount(self) -> None:
         path = self.initial or last_session() or bundled_path("great-belt")
-        try:
-            data, resolved = read_session_data(path)
-            validate(data)
-        except InputError as exc:
-            self.notify(f"{path}: {exc}", severity="error", timeout=15)
-            data, resolved = read_session_data(bundled_path("great-belt"))
-        await self.load_data(data, resolved)
+        if not await self.open_file(path, quiet=True):
+            await self.open_file(bundled_path("great-belt"), quiet=True)
         self.set_interval(0.25, self.tick)
+        others = untitled_copies(self.recovery_path())
+        if others:
+            self.notify(
+                f"{len(others)} recovery cop{'y' if len(others) == 1 else 'ies'} of untitled "
+                f"sessions from earlier runs: {others[0].parent} (ctrl+o opens one as a new "
+                "session).",
+                timeout=10,
+            )
 
-    async def load_data(self, data: dict, path: Path | None) -> None:
-        """Show a session: rebuild the forms, show stored results."""
-        self.data = copy.deepcopy(data)
-        self.data.setdefault("results", {})
-        self.path = path
-        self.dirty = False
+    async def load_data(
+        self,
+        data: dict,
+        path: Path | None,
+        *,
+        stamp: FileStamp | None = None,
+        dirty: bool = False,
+        held: bool = False,
+    ) -> None:
+        """Show a session: rebuild the forms, show its stored results and nothing else.
+
+        Invalid stored results are dropped with a notification naming each; a
+        job still running for the previous session is cancelled and its
+        results never reach this one.
+        """
+        if self._recovery_timer is not None:
+            self._recovery_timer.stop()  # the previous session's pending copy
+        self.recovery_held = held
+        self.generation += 1
+        if self.job is not None:
+            self.cancel_event.set()
+            self.notify(f"The {JOBS[self.job]} of the previous session was cancelled.")
+        data, warnings = clean_results(copy.deepcopy(data))
+        self.data = data
+        if not isinstance(self.data.get("results"), dict):
+            self.data["results"] = {}
+        self.path, self.stamp, self.dirty = path, stamp, dirty
+        self.robust_history = []
         forms = self.base.query_one("#forms", TabbedContent)
         await forms.clear_panes()
         specs = field_specs(Session)
-        effective = validate(self.data).to_dict()  # defaults filled in for display
+        effective = display_values(self.data)  # defaults filled in for display
         if effective.get("section") is None:
             effective["section"] = {}
         for title, prefix, exclude in FORM_GROUPS:
@@ -551,16 +486,19 @@ class FlaptuiApp(App):
                 TabPane(title, VerticalScroll(*fields, classes="form"), id=f"form-{title.lower()}")
             )
         self.revalidate()
+        self.clear_results()
         self.show_results()
+        self.set_status(f"ready: {self.data.get('name', 'untitled')}")
         if path is not None:
             remember_session(path)
-            recovery = self.recovery_path()
-            if recovery.exists() and recovery.stat().st_mtime > path.stat().st_mtime:
-                self.notify(
-                    f"A newer recovery copy of this session exists: {recovery}",
-                    severity="warning",
-                    timeout=15,
-                )
+        if warnings:
+            listed = "\n".join(f"- {w}" for w in warnings)
+            self.notify(
+                f"Dropped {len(warnings)} invalid stored result(s); the parameters are "
+                f"loaded:\n{listed}",
+                severity="warning",
+                timeout=20,
+            )
 
     # ---- editing and validation
 
@@ -620,15 +558,14 @@ class FlaptuiApp(App):
         return session
 
     def update_title(self) -> None:
-        name = self.data.get("name", "untitled")
+        name = plain(self.data.get("name", "untitled"))
         self.title = f"flaptui - {name}{' *' if self.dirty else ''}"
-        self.sub_title = str(self.path) if self.path else "not saved yet"
+        self.sub_title = plain(self.path) if self.path else "not saved yet"
 
     # ---- recovery copy while editing
 
     def recovery_path(self) -> Path:
-        stem = str((self.path or Path("untitled.json")).resolve()).strip("/").replace("/", "_")
-        return recovery_folder() / f"{stem}.json"
+        return recovery_path(self.path, self.instance)
 
     def schedule_recovery(self) -> None:
         if self._recovery_timer is not None:
@@ -636,12 +573,99 @@ class FlaptuiApp(App):
         self._recovery_timer = self.set_timer(1.0, self.write_recovery)
 
     def write_recovery(self) -> None:
+        """Write the recovery copy, unless one from before waits for the user's choice."""
+        if self.recovery_held:
+            return
         target = self.recovery_path()
         try:
             target.parent.mkdir(parents=True, exist_ok=True)
             write_atomic(target, json.dumps(self.data, indent=2) + "\n")
-        except (OSError, InputError, TypeError, ValueError) as exc:
+        except Exception as exc:
             self.notify(f"could not write the recovery copy: {exc}", severity="warning")
+
+    def drop_recovery(self, target: Path | None = None) -> None:
+        """Remove a recovery copy whose content is saved or was discarded by the user."""
+        if self._recovery_timer is not None:
+            self._recovery_timer.stop()
+        try:
+            (target or self.recovery_path()).unlink(missing_ok=True)
+        except OSError as exc:
+            self.notify(f"could not remove the recovery copy: {exc}", severity="warning")
+
+    def offer_recovery(self, recovery: Path, on_disk: dict) -> None:
+        """Ask what to do with a recovery copy newer than the file just opened.
+
+        Until the user answers, the copy is never written (`recovery_held`).
+        Restore loads it as an unsaved session, Discard deletes it, Keep both
+        (also escape) renames it to a kept name and leaves the file's session open.
+        """
+        try:
+            recovered = json.loads(recovery.read_text(encoding="utf-8"))
+            if not isinstance(recovered, dict):
+                raise ValueError("not a JSON object")
+        except Exception as exc:  # unreadable, not JSON, nested too deep: keep it as it is
+            self.keep_recovery(recovery, f"it cannot be read ({exc})")
+            return
+        if recovered == on_disk:  # nothing in it that the file lacks
+            self.recovery_held = False
+            self.drop_recovery(recovery)
+            return
+        when = time.strftime("%Y-%m-%d %H:%M:%S", time.localtime(recovery.stat().st_mtime))
+        generation = self.generation
+
+        async def chosen(answer: str | None) -> None:
+            if generation != self.generation:
+                return  # another session was opened meanwhile (cannot happen under a dialog)
+            if answer == "restore":
+                try:
+                    await self.load_data(recovered, self.path, stamp=self.stamp, dirty=True)
+                except Exception as exc:
+                    self.recovery_held = True  # (load_data may have lifted it)
+                    self.keep_recovery(recovery, f"it cannot be restored ({exc!r})")
+                    return
+                self.notify(f"Restored the recovery copy of {when}; not saved yet.")
+            elif answer == "discard":
+                self.recovery_held = False
+                self.drop_recovery(recovery)
+                self.notify("Recovery copy discarded.")
+            else:
+                self.keep_recovery(recovery, "you chose to keep both")
+
+        self.push_screen(
+            ChoiceScreen(
+                f"A recovery copy of this session ({when}) is newer than the file "
+                f"{self.path}: it holds unsaved edits.\n\nRestore: open the recovery copy "
+                "(unsaved). Discard: delete it. Keep both: open the file and keep the copy "
+                "under its own name.",
+                [
+                    ("restore", "Restore", "primary"),
+                    ("discard", "Discard", "error"),
+                    ("keep", "Keep both", "default"),
+                ],
+                escape="keep",
+                focus="restore",
+            ),
+            chosen,
+        )
+
+    def keep_recovery(self, recovery: Path, why: str) -> None:
+        """Rename a recovery copy out of the way; recovery stays held if that fails."""
+        try:
+            kept = keep_copy(recovery)
+        except OSError as exc:
+            self.recovery_held = True
+            self.notify(
+                f"The recovery copy {recovery} could not be renamed ({exc}); no recovery "
+                "copy is written for this session, so it stays as it is.",
+                severity="error",
+                timeout=20,
+            )
+            return
+        self.recovery_held = False
+        self.notify(
+            f"The recovery copy is kept as {kept} ({why}); ctrl+o opens it as a new session.",
+            timeout=15,
+        )
 
     # ---- analyses
 
@@ -716,14 +740,18 @@ class FlaptuiApp(App):
         data["results"] = {}
 
         async def load() -> None:
-            await self.load_data(data, None)
-            self.dirty = True
-            self.update_title()
+            await self.load_data(data, None, dirty=True)
             self.notify(f"Opened study point {row + 1} ({label}) as a new, unsaved session")
 
         self.confirm_discard(lambda: self.run_worker(load()))
 
-    def start(self, job: str) -> None:
+    def start(self, job: str, study_mode: str | None = None) -> None:
+        """Run a job on the valid session; a study over finished records asks first.
+
+        `study_mode` is the answer to that question: ``"resume"`` keeps the
+        records of the results file, ``"overwrite"`` starts afresh (the
+        engine keeps the old file as a dated backup).
+        """
         session = self.revalidate()
         if session is None:
             first = next(iter(self.problems.items()))
@@ -736,40 +764,93 @@ class FlaptuiApp(App):
         if self.job is not None:
             self.notify(f"The {JOBS[self.job]} is still running (F8 cancels it).")
             return
+        request: Request | None = None
+        if job == "study":
+            request = self.study_request()
+            if study_mode is None and self.ask_study_mode(request):
+                return
+            if study_mode in ("resume", "overwrite"):
+                request = dataclasses.replace(request, **{study_mode: True})
         self.job = job
         self.job_started = time.monotonic()
         self.cancel_event = threading.Event()
         self.base.query_one("#progress", ProgressBar).update(total=None, progress=0)
         self.set_status(f"running the {JOBS[job]}...")
-        self.run_job(job, session, self.cancel_event)
+        self.run_job(job, session, request, self.cancel_event, self.generation)
+
+    def ask_study_mode(self, request: StudyRequest) -> bool:
+        """Ask Resume / Overwrite / Cancel when the results file holds records (True: asked)."""
+        from core.study import read_records
+
+        path = Path(str(request.out_path))
+        try:
+            if not path.exists() or not path.read_bytes().strip():
+                return False
+            records = read_records(path)
+        except OSError as exc:
+            self.notify(f"Cannot read the results file {path}: {exc}", severity="error")
+            return True
+        done = sum(1 for r in records if r.get("status") == "ok")
+        generation = self.generation
+
+        def chosen(answer: str | None) -> None:
+            if answer in ("resume", "overwrite") and generation == self.generation:
+                self.start("study", study_mode=answer)
+
+        self.push_screen(
+            ChoiceScreen(
+                f"The results file {path} already holds {len(records)} record(s), {done} ok"
+                f"{'' if records else ' (it is not empty: it may be another file)'}."
+                "\n\nResume: keep them and run only the missing points. Overwrite: start "
+                "afresh (the old file is kept as a dated backup). Cancel: run nothing.",
+                [
+                    ("resume", "Resume", "primary"),
+                    ("overwrite", "Overwrite", "warning"),
+                    ("cancel", "Cancel", "default"),
+                ],
+                escape="cancel",
+                focus="resume",
+            ),
+            chosen,
+        )
+        return True
 
     @work(thread=True, exclusive=True, exit_on_error=False, group="analysis")
-    def run_job(self, job: str, session: Session, cancel: threading.Event) -> None:
+    def run_job(
+        self,
+        job: str,
+        session: Session,
+        request: Request | None,
+        cancel: threading.Event,
+        generation: int,
+    ) -> None:
+        def post(message: JobMessage) -> None:
+            message.generation = generation
+            self.post_message(message)
+
         def progress(done: int, total: int, text: str) -> None:
-            self.post_message(JobProgress(job, done, total, text))
+            post(JobProgress(job, done, total, text))
 
         started = time.monotonic()
-        request: Request | None = None
         try:
-            if job == "study":
-                request = self.call_from_thread(self.study_request)
-                progress = self.study_progress(session, request, progress)
+            if isinstance(request, StudyRequest):
+                progress = self.study_progress(session, request, progress, post)
             result = run_job(job, session, request, progress=progress, cancel=cancel)
             if getattr(result, "cancelled", False):
                 raise Cancelled("study cancelled")
+            record = result_record(session, job, result.to_dict(), time.monotonic() - started)
         except Cancelled:
-            self.post_message(JobFailed(job, "cancelled", cancelled=True))
+            post(JobFailed(job, "cancelled", cancelled=True))
             return
         except (InputError, NumericalError) as exc:
-            self.post_message(JobFailed(job, str(exc)))
+            post(JobFailed(job, str(exc)))
             return
         except Exception as exc:
-            self.post_message(JobFailed(job, f"{type(exc).__name__}: {exc}"))
+            post(JobFailed(job, f"{type(exc).__name__}: {exc}"))
             return
-        record = result_record(session, job, result.to_dict(), time.monotonic() - started)
-        self.post_message(JobDone(job, record))
+        post(JobDone(job, record))
 
-    def study_progress(self, session: Session, request: StudyRequest, progress):
+    def study_progress(self, session: Session, request: StudyRequest, progress, post):
         """Progress that also shows the finished points in the table as they arrive."""
         from core.study import load_study
 
@@ -781,7 +862,7 @@ class FlaptuiApp(App):
                 partial = load_study(base, request.varies, {}, out_path=request.out_path)
             except (InputError, OSError):
                 return
-            self.post_message(StudyUpdate(partial.to_dict()))
+            post(StudyUpdate(partial.to_dict()))
 
         return study_progress
 
@@ -792,8 +873,19 @@ class FlaptuiApp(App):
         self.cancel_event.set()
         self.set_status(f"cancelling the {JOBS[self.job]}...")
 
+    def stale(self, message: JobMessage) -> bool:
+        """Whether a job's message is of a session no longer open (then it is dropped)."""
+        if message.generation == self.generation:
+            return False
+        if isinstance(message, JobDone | JobFailed):
+            self.job = None  # that job has ended; its results belong to no open session
+            self.base.query_one("#progress", ProgressBar).update(total=1, progress=0)
+        return True
+
     @on(JobProgress)
     def job_progress(self, message: JobProgress) -> None:
+        if self.stale(message):
+            return
         self.base.query_one("#progress", ProgressBar).update(
             total=message.total, progress=message.done
         )
@@ -801,6 +893,8 @@ class FlaptuiApp(App):
 
     @on(JobDone)
     def job_done(self, message: JobDone) -> None:
+        if self.stale(message):
+            return
         self.job = None
         previous = (self.data.get("results") or {}).get("robust")
         if message.job == "robust" and isinstance(previous, dict) and "data" in previous:
@@ -818,6 +912,8 @@ class FlaptuiApp(App):
             self.base.query_one("#main", TabbedContent).active = "stability"
         elif message.job == "study":
             self.base.query_one("#main", TabbedContent).active = "study"
+            for note in message.result.get("notes") or ():
+                self.notify(str(note), timeout=15)  # e.g. where the overwritten file is kept
         elif message.job in CONTROL_JOBS:
             self.base.query_one("#main", TabbedContent).active = "control"
             self.base.query_one("#control-plots", TabbedContent).active = f"plot-{message.job}"
@@ -828,10 +924,13 @@ class FlaptuiApp(App):
 
     @on(StudyUpdate)
     def study_update(self, message: StudyUpdate) -> None:
-        self.show_study(message.data)
+        if not self.stale(message):
+            self.show_study(message.data)
 
     @on(JobFailed)
     def job_failed(self, message: JobFailed) -> None:
+        if self.stale(message):
+            return
         self.job = None
         self.base.query_one("#progress", ProgressBar).update(total=1, progress=0)
         if message.cancelled:
@@ -844,7 +943,7 @@ class FlaptuiApp(App):
             )
 
     def set_status(self, text: str) -> None:
-        self.base.query_one("#status", Static).update(text)
+        self.base.query_one("#status", Static).update(plain(text).replace("\n", " "))
 
     def tick(self) -> None:
         try:
@@ -853,166 +952,13 @@ class FlaptuiApp(App):
             return
         elapsed.update(f"{time.monotonic() - self.job_started:6.1f} s" if self.job else "")
 
-    # ---- results
-
-    def current_fingerprint(self) -> str | None:
-        if self.problems:
-            return None
-        try:
-            return fingerprint(validate(self.data))
-        except InputError:
-            return None
-
-    def show_results(self) -> None:
-        current = self.current_fingerprint()
-        results = self.data.get("results") or {}
-        for job in JOBS:
-            banner = self.base.query_one(f"#{job}-banner", Static)
-            stored = results.get(job)
-            if not isinstance(stored, dict) or "data" not in stored:
-                continue
-            stale = stored.get("fingerprint") != current
-            when = stored.get("computed", "?")
-            banner.update(
-                f"OUT OF DATE: parameters changed since this {JOBS[job]} ({when}); re-run it."
-                if stale
-                else f"{JOBS[job].capitalize()} of the current parameters ({when}, "
-                f"fingerprint {stored.get('fingerprint')})."
-            )
-            banner.set_class(stale, "-stale")
-        if isinstance(results.get("modes"), dict) and "data" in results["modes"]:
-            self.show_modes(results["modes"]["data"])
-        if isinstance(results.get("stability"), dict) and "data" in results["stability"]:
-            self.show_stability(results["stability"]["data"])
-        if isinstance(results.get("plant"), dict) and "data" in results["plant"]:
-            self.show_plant(results["plant"]["data"])
-        for job, show in (
-            ("study", self.show_study),
-            ("robust", self.show_robust),
-            ("controller", self.show_controller),
-            ("layout", self.show_layout),
-            ("simulation", self.show_simulation),
-        ):
-            if isinstance(results.get(job), dict) and "data" in results[job]:
-                show(results[job]["data"])
-
-    def show_robust(self, data: dict) -> None:
-        done = [g for g in data["gamma"] if g is not None]
-        self.base.query_one("#control-help", Static).update(
-            f"{data['design']} design: gamma {min(done):.2f} to {max(done):.2f} over "
-            f"{data['speeds'][0]:g}-{data['speeds'][-1]:g} m/s"
-            + (
-                f", no stabilising controller at {len(data['gamma']) - len(done)} speed(s)"
-                if len(done) < len(data["gamma"])
-                else ""
-            )
-            if done
-            else f"{data['design']} design: no stabilising controller at any speed"
-        )
-        history = [*self.robust_history, data][-4:]
-        labels = [
-            f"{d['design']}" + (f" {d['flap_count']} flaps" if d["flap_count"] else "")
-            for d in history
-        ]
-        self.redraw("#robust-plot", plots.robustness, history, labels)
-
-    def show_study(self, data: dict) -> None:
-        varied = data["varied"]
-        rows = []
-        for point in data["points"]:
-            speed = point.get("target_speed")
-            rows.append(
-                (
-                    *(str(point["params"].get(k)) for k in varied),
-                    "" if point.get("flutter") is None else f"{point['flutter']:.2f}",
-                    "" if point.get("divergence") is None else f"{point['divergence']:.2f}",
-                    "" if speed is None else f"{speed:.2f}",
-                    point.get("status") or "pending",
-                )
-            )
-        columns = (*varied, "flutter", "divergence", "target speed", "status")
-        table = self.base.query_one("#study-table", DataTable)
-        if [str(c.label) for c in table.columns.values()] != list(columns):
-            table.clear(columns=True)
-        self.fill_table("#study-table", columns, rows)
-        self.base.query_one("#study-banner", Static).update(
-            f"{data.get('done', 0)} of {data.get('total', len(rows))} points; results file "
-            f"{data.get('results_file', '')}"
-        )
-        self.redraw("#study-plot", plots.study_targets, data)
-
-    def show_controller(self, data: dict) -> None:
-        self.redraw("#map-plot", plots.magnitude_map, data)
-        self.redraw("#entries-plot", plots.controller_entries, data)
-
-    def show_layout(self, data: dict) -> None:
-        self.redraw("#layout-plot", plots.layout, data)
-
-    def show_simulation(self, data: dict) -> None:
-        run = data["runs"][0] if data.get("runs") else None
-        if run is not None:
-            self.redraw("#pitch-plot", plots.time_histories, run, "pitch_mid_deg")
-            self.redraw("#flaps-plot", plots.flap_histories, run)
-
-    def show_plant(self, data: dict) -> None:
-        unstable = data["unstable"]
-        self.base.query_one("#plant-summary", Static).update(
-            f"{data['model']} plant at {data['speed']:g} m/s: order {data['order']}, "
-            f"{len(data['inputs'])} inputs ({', '.join(data['inputs'][:4])}"
-            f"{', ...' if len(data['inputs']) > 4 else ''}), {len(data['outputs'])} outputs, "
-            + (f"{unstable} unstable pole(s)" if unstable else "stable")
-        )
-        self.redraw("#poles-plot", plots.plant_poles, data)
-        self.redraw("#response-plot", plots.plant_response, data)
-
-    def redraw(self, widget_id: str, draw, *args) -> None:
-        """Draw a figure of the plotting layer into one of the app's plots."""
-        plot = self.base.query_one(widget_id, PlotextPlot)
-        plot.plt.clear_figure()
-        draw(plot.plt, *args)
-        plot.refresh()
-
-    def fill_table(self, widget_id: str, columns: tuple[str, ...], rows) -> None:
-        table = self.base.query_one(widget_id, DataTable)
-        if not table.columns:
-            table.add_columns(*columns)
-        table.clear()
-        for row in rows:
-            table.add_row(*row)
-
-    def show_modes(self, data: dict) -> None:
-        self.fill_table("#modes-table", plots.MODE_COLUMNS, plots.mode_rows(data))
-        self.draw_mode(data, 0)
-
-    def draw_mode(self, data: dict, row: int) -> None:
-        if data["modes"]:
-            index = min(row, len(data["modes"]) - 1) + 1
-            self.redraw("#modes-plot", plots.mode_shapes, data, [index])
+    # ---- results (the views are `ResultViews`)
 
     @on(DataTable.RowHighlighted, "#modes-table")
     def mode_picked(self, event: DataTable.RowHighlighted) -> None:
         stored = (self.data.get("results") or {}).get("modes")
         if isinstance(stored, dict) and "data" in stored:
             self.draw_mode(stored["data"], event.cursor_row)
-
-    def show_stability(self, data: dict) -> None:
-        critical = data["critical"]
-        words = " | ".join(plots.critical_words(c) for c in critical)
-        self.base.query_one("#summary", Static).update(
-            words
-            or f"No flutter or divergence between {data['speeds'][0]:g} and "
-            f"{data['speeds'][-1]:g} m/s."
-        )
-        self.fill_table("#critical-table", plots.CRITICAL_COLUMNS, plots.critical_rows(data))
-        self.redraw("#locus-plot", plots.root_locus, data)
-        self.redraw("#frequency-plot", plots.frequency_vs_speed, data)
-        self.redraw("#damping-plot", plots.damping_vs_speed, data)
-        self.draw_crossing(data, 0)
-
-    def draw_crossing(self, data: dict, row: int) -> None:
-        if data["critical"]:
-            index = min(row, len(data["critical"]) - 1)
-            self.redraw("#shape-plot", plots.crossing_shape, data, index)
 
     @on(DataTable.RowHighlighted, "#critical-table")
     def crossing_picked(self, event: DataTable.RowHighlighted) -> None:
@@ -1026,13 +972,34 @@ class FlaptuiApp(App):
         local = Path("sessions")
         return local if local.is_dir() else bundled_folder()
 
+    def other_inputs(self) -> dict[str, Path]:
+        """The files the open session reads besides itself, by what they are."""
+        inputs = {"the study results file": self.study_file()}
+        table = get_path(self.data, "aero.derivatives_table")
+        if isinstance(table, str) and table.strip():
+            folder = self.path.parent if self.path is not None else Path.cwd()
+            inputs["the derivatives table (aero.derivatives_table)"] = folder / table
+        return inputs
+
+    def is_open_file(self, path: Path) -> bool:
+        return self.path is not None and same_file(path, self.path)
+
     def action_save(self) -> None:
-        if self.path is None or self.path.parent == bundled_folder():
+        if self.path is None or full_path(self.path).parent == full_path(bundled_folder()):
             self.action_save_as()
             return
         self.save_to(self.path)
 
-    def save_to(self, path: Path) -> bool:
+    def save_to(self, path: Path, *, overwrite: bool = False) -> bool:
+        """Write the session to `path`; on any failure say why and keep the edits.
+
+        Over the open file that another program changed since it was read or
+        written, nothing is written unless `overwrite`: the user is asked.
+        """
+        problem = target_problem(path, self.other_inputs())
+        if problem:
+            self.notify(f"Not saved: {problem}", severity="error", timeout=15)
+            return False
         try:
             session = validate(self.data)
         except InputError as exc:
@@ -1040,18 +1007,76 @@ class FlaptuiApp(App):
                 f"Not saved: the session has invalid fields:\n{exc}", severity="error", timeout=15
             )
             return False
+        if not overwrite and self.stamp is not None and self.is_open_file(path):
+            now = self.stamp.changed(path)
+            if now is not None:
+                self.ask_conflict(path, now)
+                return False
         try:
             save_session(session, path)
-        except (OSError, InputError) as exc:
-            self.notify(f"Not saved: {exc}", severity="error", timeout=15)
+        except Exception as exc:
+            reason = str(exc) if isinstance(exc, OSError | InputError) else f"{exc!r}"
+            self.notify(
+                f"Not saved to {path}: {reason}\nYour changes are kept in the app.",
+                severity="error",
+                timeout=20,
+            )
             return False
-        self.path = path
-        self.dirty = False
-        self.recovery_path().unlink(missing_ok=True)
+        written = self.recovery_path()
+        self.path, self.dirty = path, False
+        try:
+            self.stamp = FileStamp.of(path)
+        except OSError:
+            self.stamp = None
+        self.drop_recovery(written)
+        other = self.recovery_path()  # the file saved over may have had a copy of its own
+        if other != written and other.exists():
+            self.keep_recovery(other, "it was the recovery copy of the file saved over")
         remember_session(path)
         self.update_title()
         self.notify(f"Saved {path}")
         return True
+
+    def ask_conflict(self, path: Path, now: FileStamp) -> None:
+        """The open file changed on disk: Overwrite / Save as / Reload (escape: nothing)."""
+        when = time.strftime("%Y-%m-%d %H:%M:%S", time.localtime(now.mtime_ns / 1e9))
+
+        async def chosen(answer: str | None) -> None:
+            if answer == "overwrite":
+                self.save_to(path, overwrite=True)
+            elif answer == "save-as":
+                self.action_save_as()
+            elif answer == "reload":
+                await self.reload(path)
+
+        self.push_screen(
+            ChoiceScreen(
+                f"{path} was changed by another program ({when}) since this session read or "
+                "wrote it. Nothing is saved yet.\n\nOverwrite: replace that version with "
+                "yours. Save as: write yours to another file. Reload: open that version (yours "
+                "is kept as a recovery copy).",
+                [
+                    ("overwrite", "Overwrite", "error"),
+                    ("save-as", "Save as", "primary"),
+                    ("reload", "Reload", "warning"),
+                    ("cancel", "Cancel", "default"),
+                ],
+                escape="cancel",
+                focus="save-as",
+            ),
+            chosen,
+        )
+
+    async def reload(self, path: Path) -> None:
+        """Open `path` again; the edits in memory go to a kept recovery copy first."""
+        try:
+            kept = write_kept(self.recovery_path(), json.dumps(self.data, indent=2) + "\n")
+        except Exception as exc:
+            self.notify(f"Not reloaded: your changes could not be kept ({exc}).", severity="error")
+            return
+        self.drop_recovery()
+        if await self.open_file(path):
+            self.notify(f"Your changes are kept in {kept} (ctrl+o opens it).", timeout=15)
 
     def action_save_as(self) -> None:
         name = str(self.data.get("name", "session")).lower().replace(" ", "-")
@@ -1060,13 +1085,19 @@ class FlaptuiApp(App):
         def chosen(path: Path | None) -> None:
             if path is None:
                 return
-            if path.exists() and path != self.path:
+            problem = target_problem(path, self.other_inputs())
+            if problem:
+                self.notify(f"Not saved: {problem}", severity="error", timeout=15)
+                return
+            if path.exists() and not self.is_open_file(path):
 
                 def overwrite(ok: bool | None) -> None:
                     if ok:
                         self.save_to(path)
 
-                self.push_screen(ConfirmScreen(f"{path} exists. Overwrite it?"), overwrite)
+                self.push_screen(
+                    ConfirmScreen(f"{path} exists. Overwrite it?", yes="Overwrite"), overwrite
+                )
                 return
             self.save_to(path)
 
@@ -1080,6 +1111,8 @@ class FlaptuiApp(App):
 
         def answered(ok: bool | None) -> None:
             if ok:
+                if not self.recovery_held:
+                    self.drop_recovery()  # the user discarded what it holds
                 then()
 
         self.push_screen(ConfirmScreen("The session has unsaved changes. Discard them?"), answered)
@@ -1087,28 +1120,54 @@ class FlaptuiApp(App):
     def action_open(self) -> None:
         def chosen(path: Path | None) -> None:
             if path is not None:
-                self.confirm_discard(lambda: self.run_worker(self.open_path(path)))
+                self.confirm_discard(lambda: self.run_worker(self.open_file(path)))
 
         self.push_screen(PathScreen("Open session", self.sessions_folder()), chosen)
 
-    async def open_path(self, path: Path) -> None:
+    async def open_path(self, path: Path) -> bool:
+        return await self.open_file(path)
+
+    async def open_file(self, path: Path, *, quiet: bool = False) -> bool:
+        """Open a session file; nothing changes when it cannot be read (False).
+
+        A recovery copy newer than the file is offered (`offer_recovery`);
+        a recovery copy opened itself becomes a new, unsaved session.
+        """
         try:
-            data, resolved = read_session_data(path)
-            validate(data)
+            # stamped before it is read: a change in between is seen as one at save time
+            source = resolve_session_path(path)
+            stamp = FileStamp.of(source) if source.is_file() else None
+            data, resolved = read_session_data(source)
+            checked, _ = clean_results(copy.deepcopy(data))
+            validate(checked)
         except InputError as exc:
             self.notify(f"Cannot open {path}:\n{exc}", severity="error", timeout=20)
-            return
-        await self.load_data(data, resolved)
-        self.notify(f"Opened {resolved}")
+            return False
+        except Exception as exc:
+            self.notify(f"Cannot open {path}: {exc!r}", severity="error", timeout=20)
+            return False
+        if is_recovery_copy(resolved):
+            await self.load_data(data, None, dirty=True)
+            self.notify(f"Opened the recovery copy {resolved} as a new, unsaved session.")
+            return True
+        recovery = recovery_path(resolved, self.instance)
+        try:
+            newer = stamp is not None and recovery.stat().st_mtime_ns > stamp.mtime_ns
+        except OSError:
+            newer = False
+        await self.load_data(data, resolved, stamp=stamp, held=newer)
+        if not quiet:
+            self.notify(f"Opened {resolved}")
+        if newer:
+            self.offer_recovery(recovery, data)
+        return True
 
     def action_new(self) -> None:
         async def fresh() -> None:
             data, _ = read_session_data(bundled_path("great-belt"))
             data["name"] = "untitled"
             data["results"] = {}
-            await self.load_data(data, None)
-            self.dirty = True
-            self.update_title()
+            await self.load_data(data, None, dirty=True)
 
         self.confirm_discard(lambda: self.run_worker(fresh()))
 
