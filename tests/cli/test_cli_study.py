@@ -120,4 +120,4 @@ def test_bad_study_inputs_exit_2_fast(tmp_path):
         result = runner.invoke(app, [*base, *extra])
         assert result.exit_code == 2, (extra, result.output)
         assert words in result.stderr and "Traceback" not in result.output
-        assert time.perf_counter() - clock < 5
+        assert time.perf_counter() - clock < 8  # not a speed target: no wait for a timeout

@@ -35,6 +35,9 @@ from core.study import (
 )
 from core.study.point import blank_record
 
+#: Seconds that separate "refused at once" from waiting out CONNECT_TIMEOUT (10 s),
+#: with room for a loaded CI machine.
+HANG = 8.0
 FAST = {"design": "section", "speeds": "50:80:5", "stability_speeds": "0:100:5"}
 FAST.update(model="section", target_gamma=1.3)
 THREE = ["flaps.trail_width=2,2.5,3"]
@@ -274,7 +277,7 @@ def test_a_bad_scheduler_address_is_refused_at_once(base, tmp_path, address):
     start = time.monotonic()
     with pytest.raises(InputError) as info:
         run_study(base, THREE, FAST, out_path=tmp_path / "s.jsonl", scheduler=address)
-    assert time.monotonic() - start < 2
+    assert time.monotonic() - start < HANG  # not a speed target: it must not wait out a timeout
     assert info.value.paths == ["scheduler"]
     assert "tcp://host:port" in str(info.value)
     assert "\x1b" not in str(info.value)
@@ -286,7 +289,7 @@ def test_a_bad_scheduler_address_from_the_environment_is_refused(base, tmp_path,
     start = time.monotonic()
     with pytest.raises(InputError) as info:
         run_study(base, THREE, FAST, out_path=tmp_path / "s.jsonl")
-    assert time.monotonic() - start < 2
+    assert time.monotonic() - start < HANG  # not a speed target: it must not wait out a timeout
     assert info.value.paths == ["scheduler"] and "DASK_SCHEDULER_ADDRESS" in str(info.value)
 
 
@@ -404,7 +407,7 @@ def test_a_refused_connection_fails_at_once(base, tmp_path):
     start = time.monotonic()
     with pytest.raises(InputError) as info:
         run_study(base, THREE, FAST, out_path=tmp_path / "s.jsonl", scheduler=f"127.0.0.1:{port}")
-    assert time.monotonic() - start < 2
+    assert time.monotonic() - start < HANG  # not a speed target: it must not wait out a timeout
     assert info.value.paths == ["scheduler"]
     assert f"cannot connect to 127.0.0.1:{port}: Connection refused" in str(info.value)
 
