@@ -428,9 +428,11 @@ class FlaptuiApp(ResultViews, App):
         super().notify(plain(message), markup=markup, **options)
 
     async def on_mount(self) -> None:
-        path = self.initial or last_session() or bundled_path("great-belt")
-        if not await self.open_file(path, quiet=True):
-            await self.open_file(bundled_path("great-belt"), quiet=True)
+        path = self.initial or last_session()
+        if path is None or not await self.open_file(path, quiet=True):
+            # The bundled Great Belt opens as a template, never as a file to save
+            # over: it may be the package's own copy (or the repository's).
+            await self.open_template()
         self.set_interval(0.25, self.tick)
         others = untitled_copies(self.recovery_path())
         if others:
@@ -1162,14 +1164,16 @@ class FlaptuiApp(ResultViews, App):
             self.offer_recovery(recovery, data)
         return True
 
-    def action_new(self) -> None:
-        async def fresh() -> None:
-            data, _ = read_session_data(bundled_path("great-belt"))
-            data["name"] = "untitled"
-            data["results"] = {}
-            await self.load_data(data, None, dirty=True)
+    async def open_template(self, name: str | None = None, *, dirty: bool = False) -> None:
+        """The bundled Great Belt as an untitled session (ctrl+s asks where to save it)."""
+        data, _ = read_session_data(bundled_path("great-belt"))
+        if name is not None:
+            data["name"] = name
+        data["results"] = {}
+        await self.load_data(data, None, dirty=dirty)
 
-        self.confirm_discard(lambda: self.run_worker(fresh()))
+    def action_new(self) -> None:
+        self.confirm_discard(lambda: self.run_worker(self.open_template("untitled", dirty=True)))
 
     def action_help(self) -> None:
         self.push_screen(HelpScreen())

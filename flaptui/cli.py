@@ -363,7 +363,13 @@ def stability(
 
 
 def with_progress(work: Callable[[Callable[[int, int, str], None]], T]) -> T:
-    """Run `work(progress)` with a progress bar on stderr."""
+    """Run `work(progress)` with a progress bar on stderr (only when it is a terminal).
+
+    A log or a pipe gets no bar: a transient bar leaves an empty line behind
+    there, and an error must be one line.
+    """
+    if not err.is_terminal:
+        return work(lambda done, total, message: None)
     from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 
     # The description is the engine's message: shown as text, never read as markup.

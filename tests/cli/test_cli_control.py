@@ -157,3 +157,13 @@ def test_a_key_set_otherwise_is_not_blamed_on_a_flag():
 def test_simulate_names_its_own_option():
     bad = runner.invoke(app, ["simulate", "long-span-2400", "--speed", "-5", "--json"])
     assert bad.exit_code == 2 and "--speed (simulation.speeds)" in bad.stderr
+
+
+def test_an_error_in_a_log_is_one_line():
+    """No progress bar outside a terminal, so nothing precedes the error line."""
+    bad = runner.invoke(app, ["robust", "long-span-2400", "--gamma-factor", "0.5"])
+    assert bad.exit_code == 2
+    assert bad.stderr.splitlines() == [
+        "error: --gamma-factor (control.gamma_factor): must be >= 1, got 0.5 "
+        "(allowed: >= 1 and <= 100)"
+    ]

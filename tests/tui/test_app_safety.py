@@ -448,3 +448,18 @@ async def test_paths_and_messages_with_markup_and_control_characters_are_shown_p
         assert app.is_running and app.path == path
         status = str(app.query_one("#status").render())
         assert "[/x]" in status and "\\x1b" in status and "\x1b" not in status
+
+
+async def test_an_unopenable_file_falls_back_to_an_untitled_template(tmp_path):
+    """The bundled session is never the file a save goes to, whatever failed to open."""
+    from core.session import bundled_path
+
+    bundled = bundled_path("great-belt")
+    before = bundled.read_bytes()
+    app = FlaptuiApp(tmp_path / "missing.json")
+    async with app.run_test(size=(120, 40)) as pilot:
+        await pilot.pause()
+        assert app.path is None
+        assert "Great Belt" in app.title
+        assert app.data["results"] == {}
+    assert bundled.read_bytes() == before
