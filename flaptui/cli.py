@@ -22,6 +22,7 @@ import dataclasses
 import functools
 import json
 import os
+import re
 import shutil
 import sys
 from collections.abc import Callable
@@ -88,6 +89,11 @@ def top_guard(work: Callable[..., T]) -> Callable[..., T]:
             raise fail(failure_text(exc), 1) from None
         except (Cancelled, KeyboardInterrupt):
             raise fail("cancelled", 130) from None
+        except OSError as exc:
+            if STATE["debug"]:
+                raise
+            where = f"{exc.filename}: " if exc.filename else ""
+            raise fail(one_line(f"{where}{exc.strerror or exc}"), 1) from None
         except Exception as exc:
             if STATE["debug"]:
                 raise
@@ -179,6 +185,15 @@ def flag(field: str, flags: dict[str, str] | None = None) -> str:
     return FLAG_NAMES.get(field, "--" + field.replace("_", "-"))
 
 
+def switches(message: str, request: Request) -> str:
+    """The on/off options a message names (``resume``, ``overwrite``) as their flags."""
+    for name, meta in type(request).fields().items():
+        spec = meta["spec"]
+        if spec is not None and spec.kind == "bool":
+            message = re.sub(rf"(?<![\w-]){name}\b", flag(name), message)
+    return message
+
+
 def flag_problem(
     problem: Problem, request: Request | None, flags: dict[str, str] | None = None
 ) -> str:
@@ -189,8 +204,9 @@ def flag_problem(
     """
     if request is not None:
         given = request.given()
-        if problem.path in {f.name for f in dataclasses.fields(request)}:
-            return f"{flag(problem.path, flags)}: {problem.message}"
+        names = {f.name for f in dataclasses.fields(request)}
+        if problem.path in names:
+            return f"{flag(problem.path, flags)}: {switches(problem.message, request)}"
         field = type(request).field_of_key(problem.path)
         if field in given:
             return f"{flag(field, flags)} ({problem.path}): {problem.message}"

@@ -99,7 +99,8 @@ def test_finished_points_are_never_wiped_without_asking(tmp_path):
     assert first.exit_code == 0, first.output
     before = out.read_bytes()
     again = runner.invoke(app, args)
-    assert again.exit_code == 2 and "--out" in again.stderr and "resume" in again.stderr
+    assert again.exit_code == 2 and "--out" in again.stderr
+    assert "--resume" in again.stderr and "--overwrite" in again.stderr
     assert out.read_bytes() == before
     fresh = runner.invoke(app, [*args, "--overwrite"])
     assert fresh.exit_code == 0, fresh.output
