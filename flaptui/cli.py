@@ -47,6 +47,7 @@ from core.jobs import (
     SimulationRequest,
     StabilityRequest,
     StudyRequest,
+    robust_export_names,
     run_job,
 )
 from core.session import (
@@ -636,8 +637,7 @@ def robust(
         export_dir=export,
     )
     if export is not None:
-        resolved = guarded(lambda: request.resolve(params), request)
-        names = export_names(resolved.session.control.speeds.values())
+        names = guarded(lambda: robust_export_names(params, request), request)
         guarded(lambda: check_outputs_in(export, names, inputs_of(params, path), "--export"))
     data = run("robust", params, request).to_dict()
     if json_out:
@@ -710,12 +710,6 @@ def controller(
     if plot:
         show_figure(plots.magnitude_map, data)
         show_figure(plots.controller_entries, data)
-
-
-def export_names(speeds: list[float]) -> list[str]:
-    """The files ``robust --export`` writes for these design speeds (see `DesignedController`)."""
-    kinds = ("plant", "controller", "controller_reduced")
-    return [f"{kind}_U{u:g}.npz" for u in speeds for kind in kinds]
 
 
 def words_gamma(value: float | None) -> str:

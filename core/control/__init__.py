@@ -29,7 +29,13 @@ from core.control.compensators import (
     resolve_compensator,
 )
 from core.control.coprime import gamma_min, ncf_riccati, ncfsyn, normalized_left_coprime
-from core.control.design import FEEDBACK, DesignedController, design_at, design_controller
+from core.control.design import (
+    EXPORT_KINDS,
+    FEEDBACK,
+    DesignedController,
+    design_at,
+    design_controller,
+)
 from core.control.layout import LayoutResult, LayoutRow, layout_study, limit_speed
 from core.control.open_loop import OpenLoopCritical, open_loop_critical
 from core.control.reduction import ReductionReport, balanced_truncation, hankel_singular_values
@@ -54,6 +60,7 @@ from core.control.systems import SystemLike, as_abcd, as_statespace
 
 __all__ = [
     "DESIGNS",
+    "EXPORT_KINDS",
     "FEEDBACK",
     "Compensator",
     "CompensatorResult",

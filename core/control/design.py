@@ -89,6 +89,10 @@ def _savez_atomic(path: Path, data: dict[str, Any]) -> Path:
     return write_atomic_with(path, lambda handle: np.savez(handle, **data))
 
 
+#: The files a design exports at each speed (the reduced controller only with a reduction).
+EXPORT_KINDS = ("plant", "controller", "controller_reduced")
+
+
 @dataclass(frozen=True, eq=False)
 class DesignedController:
     """A robust controller designed at one wind speed, and how well it does.
@@ -202,6 +206,11 @@ class DesignedController:
             "timings": {k: round(v, 4) for k, v in self.timings.items()},
         }
 
+    @staticmethod
+    def export_name(kind: str, speed: float) -> str:
+        """The file `export` writes for ``kind`` (one of `EXPORT_KINDS`) at ``speed`` (m/s)."""
+        return f"{kind}_U{speed:g}.npz"
+
     def export(self, folder: str | os.PathLike[str]) -> list[Path]:
         """Write ``plant_U{speed:g}.npz``, ``controller_U{speed:g}.npz`` (and
         ``controller_reduced_U{speed:g}.npz`` with a reduction) into ``folder``.
@@ -216,15 +225,18 @@ class DesignedController:
         if target.exists() and not target.is_dir():
             raise InputError(Problem("export_dir", f"{target} exists and is not a folder"))
         target.mkdir(parents=True, exist_ok=True)
-        tag = f"U{self.speed:g}"
-        written = [self.plant.export(target / f"plant_{tag}.npz")]
+        name = self.export_name
+        written = [self.plant.export(target / name("plant", self.speed))]
         written.append(
-            _savez_atomic(target / f"controller_{tag}.npz", self._arrays(self.controller, False))
+            _savez_atomic(
+                target / name("controller", self.speed), self._arrays(self.controller, False)
+            )
         )
         if self.reduced is not None:
             written.append(
                 _savez_atomic(
-                    target / f"controller_reduced_{tag}.npz", self._arrays(self.reduced, True)
+                    target / name("controller_reduced", self.speed),
+                    self._arrays(self.reduced, True),
                 )
             )
         return written
@@ -486,6 +498,7 @@ def design_controller(
 
 
 __all__ = [
+    "EXPORT_KINDS",
     "FEEDBACK",
     "DesignedController",
     "design_at",

@@ -29,6 +29,7 @@ from core.jobs.control import (
     LayoutRequest,
     RobustRequest,
     SimulationRequest,
+    robust_export_names,
 )
 from core.jobs.registry import JOBS, Job, run_job
 from core.jobs.report import ReportRequest
@@ -50,5 +51,6 @@ __all__ = [
     "StabilityRequest",
     "StudyRequest",
     "option",
+    "robust_export_names",
     "run_job",
 ]

@@ -82,6 +82,14 @@ def robust(
     )
 
 
+def robust_export_names(session: Session, request: RobustRequest) -> list[str]:
+    """The files `robust` would write into ``export_dir`` (to check them before it runs)."""
+    from core.control import EXPORT_KINDS, DesignedController
+
+    speeds = request.resolve(session).session.control.speeds.values()
+    return [DesignedController.export_name(k, u) for u in speeds for k in EXPORT_KINDS]
+
+
 @dataclass(frozen=True, kw_only=True)
 class ControllerRequest(DesignChoices):
     """The controller at one speed: magnitude map and main entries (paper Figs 17-18)."""
