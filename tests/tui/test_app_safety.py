@@ -20,7 +20,8 @@ from textual_plotext import PlotextPlot
 
 from core.errors import Cancelled
 from core.session.files import bundled_path
-from flaptui import app as app_module
+from flaptui import running as running_module
+from flaptui import sessions as sessions_module
 from flaptui.app import FlaptuiApp
 from flaptui.files import recovery_folder, recovery_path
 
@@ -130,7 +131,7 @@ async def test_any_exception_in_save_is_shown_and_the_edit_stays(session_file, m
         raise error
 
     original = session_file.read_text()
-    monkeypatch.setattr(app_module, "save_session", broken)
+    monkeypatch.setattr(sessions_module, "save_session", broken)
     app = FlaptuiApp(session_file)
     notes = listen(app)
     async with app.run_test(size=SIZE) as pilot:
@@ -388,7 +389,7 @@ async def test_a_study_over_records_asks_resume_overwrite_or_cancel(session_file
             handle.write(json.dumps({"fingerprint": "p1", "status": "ok"}) + "\n")
         raise Cancelled("study cancelled")
 
-    monkeypatch.setattr(app_module, "run_job", fake_run_job)
+    monkeypatch.setattr(running_module, "run_job", fake_run_job)
     app = FlaptuiApp(session_file)
     async with app.run_test(size=SIZE) as pilot:
         await pilot.pause()
