@@ -12,6 +12,8 @@
 * `design` -- the controller designed at one wind speed
   (`design_controller`, `DesignedController`).
 * `open_loop` -- the open-loop critical speeds of a design's model.
+* `costs` -- the measured costs that size the progress of the control jobs
+  (`design_cost`, `open_loop_cost`, `model_states`).
 * `compensators` -- a user's low-order compensator and its index along the
   speed (`compensator_sweep`).
 * `sweep` -- designs along the wind speed (`robust_sweep`, `RobustResult`).
@@ -29,6 +31,7 @@ from core.control.compensators import (
     resolve_compensator,
 )
 from core.control.coprime import gamma_min, ncf_riccati, ncfsyn, normalized_left_coprime
+from core.control.costs import design_cost, model_states, open_loop_cost
 from core.control.design import (
     EXPORT_KINDS,
     FEEDBACK,
@@ -84,6 +87,7 @@ __all__ = [
     "default_pairs",
     "design_at",
     "design_controller",
+    "design_cost",
     "design_request",
     "gamma_min",
     "generalised_plant",
@@ -92,9 +96,11 @@ __all__ = [
     "layout_study",
     "limit_speed",
     "magnitude_map",
+    "model_states",
     "ncf_riccati",
     "ncfsyn",
     "normalized_left_coprime",
+    "open_loop_cost",
     "open_loop_critical",
     "resolve_compensator",
     "resolve_speeds",

@@ -25,6 +25,7 @@ pitch, rad), time in s.  Every algorithm is dense and O(n^3).
 from __future__ import annotations
 
 import math
+import threading
 import warnings
 
 import control as ct
@@ -35,6 +36,7 @@ from slycot import sb02md
 
 from core.control.systems import SystemLike, as_abcd, continuous_ss
 from core.errors import InputError, NumericalError
+from core.progress import check_cancel
 
 _EPS = np.finfo(float).eps
 
@@ -52,7 +54,12 @@ DEFAULT_RANK_TOL = 1e-9
 
 
 def ncf_riccati(
-    A: ArrayLike, B: ArrayLike, C: ArrayLike, D: ArrayLike
+    A: ArrayLike,
+    B: ArrayLike,
+    C: ArrayLike,
+    D: ArrayLike,
+    *,
+    cancel: threading.Event | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Solve the normalised coprime factor Riccati equations (D may be non-zero).
 
@@ -65,6 +72,8 @@ def ncf_riccati(
     ----------
     A, B, C, D : array_like
         Plant matrices, shapes (n, n), (n, m), (p, n), (p, m).
+    cancel : threading.Event, optional
+        Checked before each equation (`core.errors.Cancelled`).
 
     Returns
     -------
@@ -88,7 +97,9 @@ def ncf_riccati(
     S = np.eye(m) + D.T @ D
     Abar = A - B @ np.linalg.solve(S, D.T @ C)
     # The filter equation is the control equation of the dual plant.
+    check_cancel(cancel)
     X = _solve_care(Abar, B, C.T @ np.linalg.solve(R, C), S, A, B, "control (X)", "B")
+    check_cancel(cancel)
     Z = _solve_care(Abar.T, C.T, B @ np.linalg.solve(S, B.T), R, A.T, C.T, "filter (Z)", "C")
     return X, Z
 
@@ -213,7 +224,7 @@ def _gamma_min_xz(X: np.ndarray, Z: np.ndarray) -> float:
     return math.sqrt(1.0 + max(lam[-1], 0.0))
 
 
-def gamma_min(plant: SystemLike) -> float:
+def gamma_min(plant: SystemLike, *, cancel: threading.Event | None = None) -> float:
     """Smallest robustness index any controller can achieve on ``plant``.
 
     Parameters
@@ -231,7 +242,7 @@ def gamma_min(plant: SystemLike) -> float:
     NumericalError
         As :func:`ncf_riccati`.
     """
-    X, Z = ncf_riccati(*as_abcd(plant))
+    X, Z = ncf_riccati(*as_abcd(plant), cancel=cancel)
     return _gamma_min_xz(X, Z)
 
 
@@ -270,7 +281,11 @@ def normalized_left_coprime(plant: SystemLike) -> tuple[ct.StateSpace, ct.StateS
 
 
 def ncfsyn(
-    plant: SystemLike, factor: float = 1.1, *, rank_tol: float = DEFAULT_RANK_TOL
+    plant: SystemLike,
+    factor: float = 1.1,
+    *,
+    rank_tol: float = DEFAULT_RANK_TOL,
+    cancel: threading.Event | None = None,
 ) -> tuple[ct.StateSpace, float, float]:
     """Glover-McFarlane robust stabilising controller (positive feedback).
 
@@ -288,6 +303,8 @@ def ncfsyn(
         Singular values of the descriptor matrix ``E_K = L^T`` below
         ``rank_tol * sigma_max(E_K)`` are treated as zero.  At ``factor == 1``
         at least one is always removed.
+    cancel : threading.Event, optional
+        Checked between the steps (`core.errors.Cancelled`).
 
     Returns
     -------
@@ -314,10 +331,12 @@ def ncfsyn(
     if not (math.isfinite(factor) and factor >= 1.0):
         raise InputError(f"factor: must be >= 1, got {factor}")
     A, B, C, D = as_abcd(plant)
-    X, Z = ncf_riccati(A, B, C, D)
+    X, Z = ncf_riccati(A, B, C, D, cancel=cancel)
     g_min = _gamma_min_xz(X, Z)
     gamma = factor * g_min
+    check_cancel(cancel)
     E, Ad, Bd, Ck, Dk = _descriptor_central(A, B, C, D, X, Z, gamma)
+    check_cancel(cancel)
     Ar, Br, Cr, Dr = _deflate_descriptor(E, Ad, Bd, Ck, Dk, rank_tol, force=factor == 1.0)
     return continuous_ss(Ar, Br, Cr, Dr), gamma, g_min
 

@@ -39,6 +39,7 @@ Method notes and measured numbers: ``docs/method-robust.md``.
 from __future__ import annotations
 
 import os
+import threading
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -57,6 +58,7 @@ from core.control.systems import SystemLike, as_abcd
 from core.errors import InputError, NumericalError, Problem
 from core.jsonsafe import finite_or_none as _finite
 from core.plant import Plant, build_plant, check_speed
+from core.progress import check_cancel
 from core.session import Session, write_atomic_with
 
 #: Text stored with every exported controller.
@@ -285,27 +287,31 @@ def reduction_summary(report: ReductionReport | None) -> dict[str, Any] | None:
     }
 
 
-def _synthesise(plant: Plant, factor: float) -> tuple[ct.StateSpace, float, float]:
+def _synthesise(
+    plant: Plant, factor: float, cancel: threading.Event | None = None
+) -> tuple[ct.StateSpace, float, float]:
     """``ncfsyn`` on a plant, with the speed in the error message."""
     try:
-        return ncfsyn(plant.to_statespace(), factor)
+        return ncfsyn(plant.to_statespace(), factor, cancel=cancel)
     except NumericalError as exc:
         raise NumericalError(
             f"{plant.model} plant at {plant.speed:g} m/s: synthesis failed: {exc}"
         ) from exc
 
 
-def plant_index(plant: Plant, controller: SystemLike) -> float | None:
+def plant_index(
+    plant: Plant, controller: SystemLike, cancel: threading.Event | None = None
+) -> float | None:
     """Achieved robustness index of ``controller`` on ``plant``.
 
     ``None`` when the loop is unstable or ill-posed (never inf).
     """
-    return _finite(robustness_index(plant.to_statespace(), controller))
+    return _finite(robustness_index(plant.to_statespace(), controller, cancel=cancel))
 
 
-def open_loop_index(plant: Plant) -> float | None:
+def open_loop_index(plant: Plant, cancel: threading.Event | None = None) -> float | None:
     """Robustness index with ``K = 0``: ``||[P I]||_inf``, ``None`` for an unstable plant."""
-    return plant_index(plant, _zero_controller(plant))
+    return plant_index(plant, _zero_controller(plant), cancel)
 
 
 def gamma_text(gamma: float | None) -> str:
@@ -383,42 +389,55 @@ def _controllers(
     return _Controllers(full, _named(_diagonal(small, k), plant), report, small)
 
 
-def _plant_gamma_min(plant: Plant, notes: list[str]) -> float | None:
+def _plant_gamma_min(
+    plant: Plant, notes: list[str], cancel: threading.Event | None = None
+) -> float | None:
     try:
-        return gamma_min(plant.to_statespace())
+        return gamma_min(plant.to_statespace(), cancel=cancel)
     except NumericalError as exc:
         notes.append(f"{plant.speed:g} m/s: gamma_min of the {plant.model} plant failed: {exc}")
         return None
 
 
-def design_at(session: Session, request: DesignRequest, speed: float) -> DesignedController:
+def design_at(
+    session: Session,
+    request: DesignRequest,
+    speed: float,
+    *,
+    cancel: threading.Event | None = None,
+) -> DesignedController:
     """The design of a validated request at one checked speed (m/s).
 
     As `design_controller` without the validation; raises `NumericalError`
-    when the synthesis has no solution at this speed.
+    when the synthesis has no solution at this speed.  ``cancel`` is checked
+    between the steps (plant, each Riccati equation, reduction, each index):
+    the longest step without a check is one H-infinity norm (SLICOT AB13DD,
+    0.5-1.1 s of CPU for the Great Belt bridge design).
     """
     notes: list[str] = []
+    check_cancel(cancel)
     clock = time.perf_counter()
     plant, synthesis_plant = _plants(session, request, speed)
     timings = {"plant": time.perf_counter() - clock}
 
     clock = time.perf_counter()
-    raw, gamma_design, synth_gmin = _synthesise(synthesis_plant, request.factor)
+    raw, gamma_design, synth_gmin = _synthesise(synthesis_plant, request.factor, cancel)
     timings["synthesis"] = time.perf_counter() - clock
 
+    check_cancel(cancel)
     clock = time.perf_counter()
     made = _controllers(raw, plant, request, notes)
     timings["reduction"] = time.perf_counter() - clock
 
     clock = time.perf_counter()
-    gamma = plant_index(plant, made.full)
+    gamma = plant_index(plant, made.full, cancel)
     if gamma is None:
         notes.append(f"{speed:g} m/s: the controller does not stabilise the {plant.model} plant")
-    gamma_reduced = None if made.reduced is None else plant_index(plant, made.reduced)
+    gamma_reduced = None if made.reduced is None else plant_index(plant, made.reduced, cancel)
     if made.reduced is not None and gamma_reduced is None:
         notes.append(f"{speed:g} m/s: the reduced controller does not stabilise the plant")
-    g_min = synth_gmin if plant is synthesis_plant else _plant_gamma_min(plant, notes)
-    open_loop = open_loop_index(plant)
+    g_min = synth_gmin if plant is synthesis_plant else _plant_gamma_min(plant, notes, cancel)
+    open_loop = open_loop_index(plant, cancel)
     timings["index"] = time.perf_counter() - clock
     return DesignedController(
         speed=float(speed),
@@ -450,6 +469,7 @@ def design_controller(
     coverage: float | None = None,
     gamma_factor: float | None = None,
     order: int | None = None,
+    cancel: threading.Event | None = None,
 ) -> DesignedController:
     """Design the robust flap controller at one wind speed.
 
@@ -473,6 +493,8 @@ def design_controller(
         (for ``"diagonal"``: the per-element compensator); default
         ``control.order`` (an integer >= 1; no reduction when both are
         ``None``).
+    cancel
+        Checked between the steps of the design (`design_at`).
 
     Returns
     -------
@@ -494,7 +516,7 @@ def design_controller(
         gamma_factor=gamma_factor,
         order=order,
     )
-    return design_at(session, request, check_speed(speed))
+    return design_at(session, request, check_speed(speed), cancel=cancel)
 
 
 __all__ = [

@@ -8,15 +8,16 @@ from __future__ import annotations
 import dataclasses
 import threading
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
-from core.control.open_loop import OpenLoopCritical, open_loop_critical
+from core.control.costs import design_cost, open_loop_cost
+from core.control.open_loop import OpenLoopCritical, open_loop_critical, open_loop_speeds
 from core.control.request import design_request, resolve_speeds
 from core.control.sweep import sweep_designs
 from core.errors import InputError, Problem
-from core.progress import Progress
+from core.progress import Phases, Progress
 from core.progress import check_cancel as _check_cancel
 from core.session import Session, check_key
 from core.structure import build_mesh
@@ -163,6 +164,7 @@ def layout_study(
     order: int | None = None,
     progress: Progress | None = None,
     cancel: threading.Event | None = None,
+    partial: Callable[[dict[str, Any]], None] | None = None,
 ) -> LayoutResult:
     """Robustness index against speed for each flap count, and its limit speed.
 
@@ -184,8 +186,14 @@ def layout_study(
         As in `robust_sweep`; with ``order`` the reduced controller's index
         is the one judged.
     progress, cancel
-        ``progress(done, total, text)`` after every design; ``cancel`` is
-        checked between designs.
+        ``progress(done, total, text)`` through the open-loop sweep and after
+        every design (``total`` in estimated CPU milliseconds,
+        `core.control.costs`: every count and speed alike); ``cancel`` is
+        checked through the open-loop sweep and inside every design.
+    partial
+        ``partial(data)`` after each flap count: ``data`` has the shape of
+        the final ``to_dict()`` with the rows done so far, and ``pending``,
+        the counts still to come (the final result has no ``pending``).
     """
     design = (
         session.control.layout_design
@@ -204,20 +212,43 @@ def layout_study(
         for c in counts
     ]
     values = resolve_speeds(session, speeds)
-    total = len(counts) * len(values)
     _check_cancel(cancel)
-    if progress:
-        progress(0, total, "open-loop stability of the fe model")
+    stop = max(values)
+    phases = Phases(
+        progress,
+        [("open loop", open_loop_cost(session, "fe", len(open_loop_speeds(stop))))]
+        + [
+            (f"count {n}", len(values) * design_cost(session, design, r.flaps.count))
+            for n, r in enumerate(requests)
+        ],
+    )
+    phases.report("open loop", 0, 1, "open-loop stability of the fe model")
     start = time.perf_counter()
-    critical = open_loop_critical(session, "fe", max(values), cancel=cancel)
+    critical = open_loop_critical(
+        session, "fe", stop, progress=phases.part("open loop", "open loop: "), cancel=cancel
+    )
     rows: list[LayoutRow] = []
     notes: list[str] = []
+    n_main = _main_elements(session)
+
+    def result_so_far() -> LayoutResult:
+        return LayoutResult(
+            design=design,
+            target_gamma=target,
+            factor=requests[0].factor,
+            order=requests[0].order,
+            speeds=values,
+            rows=list(rows),
+            open_loop=critical,
+            notes=list(notes),
+            timings={"total_s": round(time.perf_counter() - start, 4)},
+        )
+
     for n, request in enumerate(requests):
-        step = _shifted(progress, n * len(values), total, f"{request.flaps.count} flaps: ")
+        step = phases.part(f"count {n}", f"{request.flaps.count} flaps: ")
         result = sweep_designs(session, request, values, None, None, step, cancel)
         gamma = result.effective_gamma
         limit, kind, note = limit_speed(values, gamma, target)
-        n_main = _main_elements(session)
         rows.append(
             LayoutRow(
                 count=request.flaps.count,
@@ -231,28 +262,11 @@ def layout_study(
             )
         )
         notes.extend(f"{request.flaps.count} flaps: {t}" for t in result.notes)
-    return LayoutResult(
-        design=design,
-        target_gamma=target,
-        factor=requests[0].factor,
-        order=requests[0].order,
-        speeds=values,
-        rows=rows,
-        open_loop=critical,
-        notes=notes,
-        timings={"total_s": round(time.perf_counter() - start, 4)},
-    )
-
-
-def _shifted(progress: Progress | None, offset: int, total: int, prefix: str) -> Progress | None:
-    """A progress callback for one part of a longer run: counts shifted by ``offset``."""
-    if progress is None:
-        return None
-
-    def report(done: int, _total: int, text: str) -> None:
-        progress(offset + done, total, prefix + text)
-
-    return report
+        if partial is not None:
+            pending = [r.flaps.count for r in requests[n + 1 :]]
+            partial(result_so_far().to_dict() | {"pending": pending})
+    phases.finish(f"{len(rows)} flap counts at {len(values)} speeds")
+    return result_so_far()
 
 
 def _main_elements(session: Session) -> int:

@@ -13,11 +13,18 @@ import threading
 from dataclasses import dataclass
 from typing import Any
 
+from core.progress import Progress
 from core.session import Flaps, Session
 from core.stability import run_stability
 
 #: Step (m/s) of the open-loop stability sweep behind the critical speeds.
 OPEN_LOOP_STEP = 1.0
+
+
+def open_loop_speeds(stop: float) -> list[float]:
+    """The speeds (m/s) of the open-loop sweep: ``0..stop`` in steps of `OPEN_LOOP_STEP`."""
+    steps = max(1, math.ceil(stop / OPEN_LOOP_STEP - 1e-9))
+    return [round(min(i * OPEN_LOOP_STEP, stop), 10) for i in range(steps + 1)]
 
 
 @dataclass(frozen=True)
@@ -62,22 +69,23 @@ def open_loop_critical(
     stop: float,
     *,
     flaps: Flaps | None = None,
+    progress: Progress | None = None,
     cancel: threading.Event | None = None,
 ) -> OpenLoopCritical:
     """Flutter and divergence speeds of the flaps-fixed model over ``0..stop`` m/s.
 
     One `run_stability` sweep (thin-aerofoil, ``cross_check=False``) in
     steps of `OPEN_LOOP_STEP`; about 0.1 s for the section and 1.2 s for the
-    bridge up to 80 m/s.
+    bridge up to 80 m/s.  ``progress`` and ``cancel`` are the sweep's.
     """
 
-    steps = max(1, math.ceil(stop / OPEN_LOOP_STEP - 1e-9))
-    speeds = [round(min(i * OPEN_LOOP_STEP, stop), 10) for i in range(steps + 1)]
+    speeds = open_loop_speeds(stop)
     result = run_stability(
         session,
         model=model,
         theory="thin-aerofoil",
         speeds=speeds,
+        progress=progress,
         cancel=cancel,
         cross_check=False,
     )
@@ -109,4 +117,4 @@ def open_loop_critical(
     )
 
 
-__all__ = ["OPEN_LOOP_STEP", "OpenLoopCritical", "open_loop_critical"]
+__all__ = ["OPEN_LOOP_STEP", "OpenLoopCritical", "open_loop_critical", "open_loop_speeds"]

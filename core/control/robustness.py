@@ -15,6 +15,7 @@ grid).  The closed-loop formulas and the four blocks are in
 from __future__ import annotations
 
 import math
+import threading
 from dataclasses import dataclass
 
 import control as ct
@@ -24,6 +25,7 @@ from slycot import ab13dd
 
 from core.control.systems import SystemLike, as_abcd, continuous_ss
 from core.errors import InputError, NumericalError
+from core.progress import check_cancel
 
 _EPS = np.finfo(float).eps
 
@@ -136,7 +138,9 @@ def hinf_norm(system: SystemLike, *, tol: float = 1e-10) -> float:
     return float(gpeak)
 
 
-def robustness_index(plant: SystemLike, controller: SystemLike) -> float:
+def robustness_index(
+    plant: SystemLike, controller: SystemLike, *, cancel: threading.Event | None = None
+) -> float:
     """Coprime robustness index ``gamma`` of a plant with a controller (eq. 54).
 
     ``|| [K; I] (I - P K)^-1 [P  I] ||_inf`` with positive feedback ``u = K y``.
@@ -146,6 +150,8 @@ def robustness_index(plant: SystemLike, controller: SystemLike) -> float:
     plant : control.StateSpace or (A, B, C, D)
     controller : control.StateSpace or (Ak, Bk, Ck, Dk)
         p inputs, m outputs.
+    cancel : threading.Event, optional
+        Checked before the stability test and before the norm.
 
     Returns
     -------
@@ -153,12 +159,15 @@ def robustness_index(plant: SystemLike, controller: SystemLike) -> float:
         ``gamma >= 1``; ``math.inf`` when the closed loop is unstable (by its
         eigenvalues) or ill-posed (``I - D_P D_K`` singular).
     """
+    check_cancel(cancel)
     try:
         Acl, Bcl, Ccl, Dcl = _closed_loop_abcd(plant, controller)
     except NumericalError:
         return math.inf
     if not _is_stable(Acl):
         return math.inf
+    # one SLICOT call from here (AB13DD holds the interpreter): the last check
+    check_cancel(cancel)
     return hinf_norm((Acl, Bcl, Ccl, Dcl))
 
 

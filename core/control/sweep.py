@@ -19,6 +19,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from core.control.compensators import compensator_sweep, has_compensator, resolve_compensator
+from core.control.costs import design_cost, open_loop_cost
 from core.control.design import (
     FEEDBACK,
     DesignedController,
@@ -26,10 +27,10 @@ from core.control.design import (
     gamma_text,
     reduction_summary,
 )
-from core.control.open_loop import OpenLoopCritical, open_loop_critical
+from core.control.open_loop import OpenLoopCritical, open_loop_critical, open_loop_speeds
 from core.control.request import DesignRequest, design_request, resolve_speeds
 from core.errors import NumericalError
-from core.progress import Progress
+from core.progress import Phases, Progress
 from core.progress import check_cancel as _check_cancel
 from core.session import Session
 
@@ -177,10 +178,12 @@ def robust_sweep(
         Folder (created) for ``plant_U{speed:g}.npz`` and
         ``controller_U{speed:g}.npz`` (+ ``controller_reduced_...``) per speed.
     progress
-        ``progress(0, total, ...)`` before the open-loop stability sweep, then
-        ``progress(done, total, text)`` after every speed.
+        ``progress(done, total, text)`` through the open-loop stability sweep,
+        after every design and through the compensator's sweep; ``total`` is
+        the whole job's in estimated CPU milliseconds (`core.control.costs`).
     cancel
-        Checked before and during the open-loop sweep and between speeds.
+        Checked through the open-loop sweep and inside every design
+        (`core.control.design.design_at`).
 
     Returns
     -------
@@ -206,21 +209,38 @@ def robust_sweep(
     if compensator:
         resolve_compensator(session)  # a half-given compensator fails before the long work
     _check_cancel(cancel)
-    if progress:
-        progress(0, len(values), f"open-loop stability of the {request.model} model")
+    stop = max(values)
+    phases = Phases(
+        progress,
+        [
+            ("open loop", open_loop_cost(session, request.model, len(open_loop_speeds(stop)))),
+            ("designs", len(values) * design_cost(session, request.design, request.flaps.count)),
+            ("compensator", len(values) * design_cost(session, "section") if compensator else 0),
+        ],
+    )
+    phases.report("open loop", 0, 1, f"open-loop stability of the {request.model} model")
     clock = time.perf_counter()
     critical = open_loop_critical(
-        session, request.model, max(values), flaps=request.flaps, cancel=cancel
+        session,
+        request.model,
+        stop,
+        flaps=request.flaps,
+        progress=phases.part("open loop", "open loop: "),
+        cancel=cancel,
     )
     open_loop_s = time.perf_counter() - clock
-    result = sweep_designs(session, request, values, critical, export_dir, progress, cancel)
+    designs = phases.part("designs")
+    result = sweep_designs(session, request, values, critical, export_dir, designs, cancel)
     if request.design == "section" and (flaps is not None or coverage is not None):
         result.notes.insert(0, "flaps/coverage: not used by the section design (one flap pair)")
     timings = dict(result.timings, open_loop_s=round(open_loop_s, 4))
     timings["total_s"] = round(timings["total_s"] + open_loop_s, 4)
     if compensator:
-        comp = compensator_sweep(session, values, cancel=cancel)
+        comp = compensator_sweep(
+            session, values, progress=phases.part("compensator"), cancel=cancel
+        )
         timings["compensator_s"] = comp.timings["total_s"]
+        phases.finish(f"{request.design} designs at {len(values)} speeds")
         return dataclasses.replace(
             result,
             gamma_compensator=comp.gamma,
@@ -228,6 +248,7 @@ def robust_sweep(
             notes=result.notes + comp.notes,
             timings=timings,
         )
+    phases.finish(f"{request.design} designs at {len(values)} speeds")
     return dataclasses.replace(result, timings=timings)
 
 
@@ -298,7 +319,7 @@ def sweep_designs(
         _check_cancel(cancel)
         clock = time.perf_counter()
         try:
-            d: DesignedController | None = design_at(session, request, speed)
+            d: DesignedController | None = design_at(session, request, speed, cancel=cancel)
         except NumericalError as exc:
             d = None
             notes.append(f"{speed:g} m/s: no controller ({exc})")

@@ -19,6 +19,10 @@ study          `StudyRequest`               `core.jobs.study.study`
 report         `ReportRequest`              `core.jobs.report.report`
 =============  ===========================  ===================================
 
+Each stored result's record holds the fingerprint of the parameters that
+job depends on (`core.jobs.dependencies`: `result_fingerprint`,
+`result_is_current`), so only a change of one of them marks it out of date.
+
 Importing this package loads no control code: the runners import the
 stages they need when they run.
 """
@@ -31,12 +35,20 @@ from core.jobs.control import (
     SimulationRequest,
     robust_export_names,
 )
+from core.jobs.dependencies import (
+    DEPENDENCIES,
+    job_dependencies,
+    result_fingerprint,
+    result_is_current,
+    undeclared_jobs,
+)
 from core.jobs.registry import JOBS, Job, run_job
 from core.jobs.report import ReportRequest
 from core.jobs.request import Request, Resolved, option
 from core.jobs.study import StudyRequest
 
 __all__ = [
+    "DEPENDENCIES",
     "JOBS",
     "ControllerRequest",
     "Job",
@@ -50,7 +62,11 @@ __all__ = [
     "SimulationRequest",
     "StabilityRequest",
     "StudyRequest",
+    "job_dependencies",
     "option",
+    "result_fingerprint",
+    "result_is_current",
     "robust_export_names",
     "run_job",
+    "undeclared_jobs",
 ]

@@ -12,7 +12,7 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 from core.jobs.request import Request, option
-from core.progress import Progress
+from core.progress import Progress, check_cancel
 from core.session import Session, Spec
 
 if TYPE_CHECKING:
@@ -37,7 +37,7 @@ def modes(
     from core.structure import run_modes
 
     s = request.resolve(session).session
-    return run_modes(s, s.analysis.mode_count)
+    return run_modes(s, s.analysis.mode_count, progress=progress, cancel=cancel)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -106,6 +106,7 @@ def plant(
 
     resolved = request.resolve(session)
     s, o = resolved.session, resolved.options
+    check_cancel(cancel)
     return run_plant(
         s,
         s.control.plant_speed,

@@ -12,6 +12,7 @@ needs a bridge design, and the paper simulates the full bridge).
 from __future__ import annotations
 
 import threading
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
@@ -19,7 +20,7 @@ import numpy as np
 
 from core.errors import InputError, Problem
 from core.jobs.request import Request, option
-from core.progress import Progress, check_cancel
+from core.progress import Phases, Progress, check_cancel
 from core.session import Session, Spec
 
 
@@ -114,20 +115,35 @@ def controller(
     progress: Progress | None = None,
     cancel: threading.Event | None = None,
 ) -> ControllerResult:
-    from core.control import controller_frequency_response, design_controller, magnitude_map
+    from core.control import (
+        controller_frequency_response,
+        design_controller,
+        design_cost,
+        magnitude_map,
+    )
 
     s = request.resolve(session).session
     speed = s.control.plant_speed
-    designed = design_controller(s, speed, **_choices(s, s.control.design, request))
+    design = s.control.design
+    # the responses and the map took half as long as the design (measured,
+    # Great Belt: 1.2 s after a 2.3 s fe design, 9 ms after a 24 ms section one)
+    cost = design_cost(s, design)
+    phases = Phases(progress, [("design", cost), ("responses", cost / 2)])
+    phases.report("design", 0, 1, f"{design} design at {speed:g} m/s")
+    check_cancel(cancel)
+    designed = design_controller(s, speed, cancel=cancel, **_choices(s, design, request))
+    phases.report("responses", 0, 1, "frequency responses and magnitude map")
+    check_cancel(cancel)
     response = controller_frequency_response(designed, np.geomspace(1e-2, 1e2, 300))
-    return ControllerResult(
-        {
-            "speed": speed,
-            "design": designed.to_dict(),
-            "map": magnitude_map(designed).to_dict(),
-            "response": response.to_dict(),
-        }
-    )
+    check_cancel(cancel)
+    data = {
+        "speed": speed,
+        "design": designed.to_dict(),
+        "map": magnitude_map(designed).to_dict(),
+        "response": response.to_dict(),
+    }
+    phases.finish(f"{design} controller at {speed:g} m/s")
+    return ControllerResult(data)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -160,7 +176,9 @@ def layout(
     request: LayoutRequest,
     progress: Progress | None = None,
     cancel: threading.Event | None = None,
+    partial: Callable[[dict[str, Any]], None] | None = None,
 ):
+    """The layout study; ``partial(data)`` gets the rows done after each flap count."""
     from core.control import layout_study
 
     s = request.resolve(session).session
@@ -171,6 +189,7 @@ def layout(
         target_gamma=s.control.target_gamma,
         progress=progress,
         cancel=cancel,
+        partial=partial,
         **_choices(s, s.control.layout_design),
     )
 
@@ -201,17 +220,24 @@ def simulation(
     progress: Progress | None = None,
     cancel: threading.Event | None = None,
 ) -> SimulationsResult:
-    from core.simulation import simulate
+    from core.simulation import simulate, simulation_cost
 
     s = request.resolve(session).session
     speeds = [float(u) for u in s.simulation.speeds]
     if not speeds:
         raise InputError(Problem("simulation.speeds", "give at least one wind speed"))
     choices = _choices(s, s.simulation.design, request)
+    steps = max(1, round(s.simulation.duration / s.simulation.time_step))
+    each = sum(simulation_cost(s, s.simulation.design, steps))
+    phases = Phases(progress, [(f"speed {i}", each) for i in range(len(speeds))])
     runs = []
     for i, speed in enumerate(speeds):
         check_cancel(cancel)
-        runs.append(simulate(s, speed, duration=s.simulation.duration, **choices))
-        if progress is not None:
-            progress(i + 1, len(speeds), f"U = {speed:g} m/s")
+        step = phases.part(f"speed {i}", f"U = {speed:g} m/s: ")
+        runs.append(
+            simulate(
+                s, speed, duration=s.simulation.duration, progress=step, cancel=cancel, **choices
+            )
+        )
+    phases.finish(f"{len(speeds)} speeds simulated")
     return SimulationsResult(speeds=speeds, runs=runs)

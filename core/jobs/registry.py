@@ -36,6 +36,7 @@ class Job:
     runner: Callable[..., Any]
     stored: bool = True  # the app keeps the result in the session
     verb: str = "Run"
+    partial: bool = False  # the runner takes ``partial`` (results as they arrive)
 
     @property
     def label(self) -> str:
@@ -94,6 +95,7 @@ JOBS: dict[str, Job] = {
             "Gamma for control.layout_counts",
             control.LayoutRequest,
             control.layout,
+            partial=True,
         ),
         Job(
             "simulation",
@@ -110,6 +112,7 @@ JOBS: dict[str, Job] = {
             "A grid of designs on Dask workers",
             study.StudyRequest,
             study.study,
+            partial=True,
         ),
         Job(
             "report",
@@ -131,13 +134,22 @@ def run_job(
     *,
     progress: Progress | None = None,
     cancel: threading.Event | None = None,
+    partial: Callable[[dict[str, Any]], None] | None = None,
 ) -> Any:
     """Run job `name` on a validated `session`; the result has ``to_dict()``.
 
     (The study job also takes raw session data: `core.jobs.study`.)
 
     `request` defaults to the job's empty request (everything from the
-    session).  Raises `InputError` (naming session keys or request fields),
+    session).  ``progress(done, total, text)``: ``total`` is the whole job's
+    (the same in every call), ``done`` never decreases and reaches ``total``
+    only in the last call.  ``cancel``: a `threading.Event`; once set, the job
+    raises `Cancelled` within about a second (the study returns what is done,
+    ``cancelled`` true).  ``partial(data)``: the jobs with ``Job.partial``
+    (``layout``: after each flap count; ``study``: after each point) call it
+    with a dict of the shape of the final ``to_dict()`` holding the rows done
+    so far and ``pending``, those still to come; the others ignore it.
+    Raises `InputError` (naming session keys or request fields),
     `NumericalError` or `Cancelled`.
     """
     job = JOBS.get(name)
@@ -146,4 +158,6 @@ def run_job(
     request = job.request() if request is None else request
     if not isinstance(request, job.request):
         raise TypeError(f"job {name!r} takes a {job.request.__name__}")
+    if job.partial:
+        return job.runner(session, request, progress=progress, cancel=cancel, partial=partial)
     return job.runner(session, request, progress=progress, cancel=cancel)

@@ -10,7 +10,7 @@ app run the same designs.
 from __future__ import annotations
 
 import threading
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -70,8 +70,13 @@ def study(
     request: StudyRequest,
     progress: Progress | None = None,
     cancel: threading.Event | None = None,
+    partial: Callable[[dict[str, Any]], None] | None = None,
 ):
-    """Run the study's grid; `session` may also be raw session data (see `_base`)."""
+    """Run the study's grid; `session` may also be raw session data (see `_base`).
+
+    ``partial(data)`` gets the study's ``to_dict()`` so far after each point
+    (`core.study.run_study`).
+    """
     from core.study import run_study
 
     base, o = _base(session, request)
@@ -93,6 +98,7 @@ def study(
         "overwrite": bool(o["overwrite"]),
         "progress": study_progress,
         "cancel": cancel,
+        "partial": partial,
     }
     if not o["threads"]:
         return run_study(

@@ -21,7 +21,7 @@ from numpy.typing import NDArray
 
 from core.aero import Basis
 from core.errors import InputError, Problem
-from core.session import Flaps, Session, check_key
+from core.session import Flaps, Session, check_key, flap_count_problem
 from core.structure import (
     DOFS_PER_NODE,
     RV,
@@ -94,8 +94,11 @@ def flapped_elements(session: Session, flaps: Flaps | int | Sequence[int] | None
         )
     else:
         count, key = spec.count, "flaps.count"
-    if count > len(main):
-        raise InputError(Problem(key, f"must be <= {len(main)} main-span elements, got {count}"))
+    # The session's own check (validate) with the same count and message; here
+    # it also covers a count given explicitly.
+    too_many = flap_count_problem(key, count, session.bridge.spans, session.bridge.element_length)
+    if too_many is not None:
+        raise InputError(too_many)
     start = (len(main) - count) // 2
     chosen = main[start : start + count]
     if (len(main) - count) % 2:

@@ -1,10 +1,11 @@
 """Provenance of stored results and their status.
 
 A result is stored in a session with its provenance (`result_record`: the
-flaptui version, the parameters fingerprint, the time and the method choices
-it depends on, `method_choices`).  `result_status` says, for each stored
-result, whether it is still current (its fingerprint matches the session's
-parameters), and `missing_results` what a report would need recomputed.
+flaptui version, the fingerprint of the parameters it depends on, the time
+and the method choices, `method_choices`).  `result_status` says, for each
+stored result, whether it is still current (`core.review.dependencies`: only
+a change of a key the result depends on makes it out of date), and
+`missing_results` what a report would need recomputed.
 
 Pure data: nothing here recomputes a result; callers compute what
 `missing_results` lists, on request.  Comparing parameters and results is in
@@ -17,7 +18,8 @@ from dataclasses import dataclass, field
 from datetime import UTC, datetime
 from typing import Any
 
-from core.session import Session, fingerprint
+from core.review.dependencies import result_fingerprint, result_is_current
+from core.session import Session
 from core.version import __version__
 
 
@@ -26,12 +28,12 @@ def result_record(
 ) -> dict[str, Any]:
     """A result as a session stores it: the data and its provenance.
 
-    Provenance: flaptui version, the parameters fingerprint, the time, and
-    the method choices the result depends on (RFA model, stretch model,
-    design, reduction order, ...).
+    Provenance: flaptui version, the fingerprint of the parameters the
+    result of `kind` depends on (`result_fingerprint`), the time, and the
+    method choices (RFA model, stretch model, design, reduction order, ...).
     """
     return {
-        "fingerprint": fingerprint(session),
+        "fingerprint": result_fingerprint(kind, session),
         "flaptui": __version__,
         "computed": datetime.now(UTC).isoformat(timespec="seconds"),
         "seconds": None if seconds is None else round(seconds, 3),
@@ -77,8 +79,11 @@ class ResultStatus:
 
 
 def result_status(session: Session) -> list[ResultStatus]:
-    """Each stored result with its provenance and whether it is up to date."""
-    current = fingerprint(session)
+    """Each stored result with its provenance and whether it is up to date.
+
+    Up to date: the parameters it depends on have the values it was computed
+    from (`result_is_current`).
+    """
     out = []
     for kind in RESULT_KINDS:
         stored = session.results.get(kind)
@@ -88,7 +93,7 @@ def result_status(session: Session) -> list[ResultStatus]:
             ResultStatus(
                 kind=kind,
                 present=True,
-                current=stored.get("fingerprint") == current,
+                current=result_is_current(kind, stored, session),
                 fingerprint=stored.get("fingerprint"),
                 computed=stored.get("computed"),
                 method=stored.get("method") or {},

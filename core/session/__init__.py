@@ -13,6 +13,10 @@ saving session files.
 - `reference`: the key table of `docs/sessions.md`
   (``python -m core.session.reference`` prints it);
 - `files`: reading, overriding, fingerprinting and saving session files;
+- `model_size`: the elements each span is divided into (`span_elements`, the
+  one count `core.structure.build_mesh` uses), the model-size limit
+  `MAX_ELEMENTS` and the flap-count check against the main span;
+- `consistency`: checks across blocks (the flaps against the deck and mesh);
 - `paths`: outputs that must not be inputs (`inputs_of`, `check_output`);
 - `checks`: one validation path for values that override a session key.
 
@@ -47,6 +51,13 @@ from core.session.files import (
     set_path,
     type_text,
 )
+from core.session.model_size import (
+    MAX_ELEMENTS,
+    flap_count_problem,
+    main_span_elements,
+    main_span_index,
+    span_elements,
+)
 from core.session.paths import check_output, check_outputs_in, inputs_of
 from core.session.schema import json_schema, resolve_block_type
 from core.session.session import (
@@ -58,11 +69,13 @@ from core.session.session import (
     validate,
 )
 from core.session.settings import (
+    MAX_SIMULATION_STEPS,
     Analysis,
     Control,
     ControlSpeeds,
     Simulation,
     SpeedRange,
+    compensator_problem,
     parse_speed_range,
 )
 from core.session.spec import Params, Spec, field_specs
@@ -71,6 +84,8 @@ __all__ = [
     "FORMAT_NAME",
     "FORMAT_VERSION",
     "GRAVITY",
+    "MAX_ELEMENTS",
+    "MAX_SIMULATION_STEPS",
     "Actuator",
     "Aero",
     "Analysis",
@@ -96,8 +111,10 @@ __all__ = [
     "check_outputs_in",
     "check_value",
     "clean_results",
+    "compensator_problem",
     "field_specs",
     "fingerprint",
+    "flap_count_problem",
     "get_path",
     "inputs_of",
     "json_schema",
@@ -105,6 +122,8 @@ __all__ = [
     "key_spec",
     "load_session",
     "load_warnings",
+    "main_span_elements",
+    "main_span_index",
     "parse_speed_range",
     "read_session_data",
     "resolve_block_type",
@@ -113,6 +132,7 @@ __all__ = [
     "save_session",
     "set_origin",
     "set_path",
+    "span_elements",
     "speed_list",
     "speed_range",
     "type_text",

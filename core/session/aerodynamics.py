@@ -7,7 +7,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import ClassVar
 
-from core.session.spec import Params, block, param
+from core.errors import Problem
+from core.session.spec import Params, block, format_number, param
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -54,6 +55,14 @@ class Aero(Params):
         nullable=True,
         null_means="placed by flaptui's rule (docs/method-flutter-derivatives.md)",
     )
+
+    def cross_checks(self) -> list[Problem]:
+        poles = self.roger_poles
+        if poles is not None and len(set(poles)) != len(poles):
+            # Two equal lag rates make Roger's least-squares fit singular.
+            shown = ", ".join(format_number(p) for p in poles)
+            return [Problem(f"{self.path}.roger_poles", f"must be distinct, got {shown}")]
+        return []
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -8,6 +8,7 @@ from dataclasses import dataclass
 from typing import ClassVar
 
 from core.errors import Problem
+from core.session.model_size import MAX_ELEMENTS, main_span_index, model_size_problem
 from core.session.spec import Params, block, format_number, param
 
 #: Standard gravity (m/s^2), used for dead loads and hanger pendulum stiffness.
@@ -141,7 +142,10 @@ class Bridge(Params):
     element_length: float = param(
         kind="float",
         unit="m",
-        doc="target finite-element length (spans are divided evenly)",
+        doc=(
+            "target finite-element length (spans are divided evenly; "
+            f"at most {MAX_ELEMENTS} elements in all)"
+        ),
         gt=0,
         le=1e4,
     )
@@ -158,7 +162,7 @@ class Bridge(Params):
 
     @property
     def main_span(self) -> float:
-        return self.spans[len(self.spans) // 2]
+        return self.spans[main_span_index(self.spans)]
 
     def cross_checks(self) -> list[Problem]:
         problems = []
@@ -179,15 +183,10 @@ class Bridge(Params):
                     f"got {format_number(self.element_length)}",
                 )
             )
-        elif shortest / self.element_length > 2000:
-            problems.append(
-                Problem(
-                    "bridge.element_length",
-                    f"gives more than 2000 elements in a span; must be >= "
-                    f"{format_number(shortest / 2000)} m, "
-                    f"got {format_number(self.element_length)}",
-                )
-            )
+        else:
+            too_large = model_size_problem(self.spans, self.element_length)
+            if too_large is not None:
+                problems.append(too_large)
         if self.cables.half_spacing > 2 * self.girder.half_chord:
             problems.append(
                 Problem(

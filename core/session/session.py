@@ -17,6 +17,7 @@ from typing import Any, ClassVar
 from core.errors import InputError, Problem
 from core.session.aerodynamics import Aero, Flaps
 from core.session.bridge import Bridge, Section
+from core.session.consistency import flap_problems
 from core.session.settings import Analysis, Control, Simulation
 from core.session.spec import Params, block, format_number, is_valid_text, param, show_value
 
@@ -43,18 +44,8 @@ class Session(Params):
     results: dict = field(default_factory=dict, metadata={"results": True})
 
     def cross_checks(self) -> list[Problem]:
-        problems = []
-        chord = 2 * self.bridge.girder.half_chord
-        flaps = self.flaps.lead_width + self.flaps.trail_width
-        if self.flaps.integral and flaps >= chord:
-            problems.append(
-                Problem(
-                    "flaps.trail_width",
-                    f"flaps of {format_number(flaps)} m leave no deck "
-                    f"in a {format_number(chord)} m chord; "
-                    f"lead_width + trail_width must be < {format_number(chord)}",
-                )
-            )
+        # the flaps against the deck and the mesh
+        problems = flap_problems(self.bridge, self.section, self.flaps, self.control)
         if not isinstance(self.results, dict):
             problems.append(Problem("results", "must be an object"))
         return problems

@@ -70,7 +70,8 @@ class ControlSpeeds(SpeedRange):
 
     path: ClassVar[str] = "control.speeds"
 
-    start: float = param(50.0, kind="float", unit="m/s", doc="first wind speed", ge=0, le=1000)
+    # A design needs a moving wind (the robust, layout and study designs refuse 0 m/s).
+    start: float = param(50.0, kind="float", unit="m/s", doc="first wind speed", gt=0, le=1000)
     stop: float = param(80.0, kind="float", unit="m/s", doc="last wind speed", ge=0, le=1000)
     step: float = param(2.0, kind="float", unit="m/s", doc="speed step", gt=0, le=1000)
 
@@ -195,6 +196,71 @@ class Control(Params):
         null_means="no user compensator",
     )
 
+    def cross_checks(self) -> list[Problem]:
+        problems = []
+        counts = self.layout_counts
+        if not counts:
+            problems.append(Problem(f"{self.path}.layout_counts", "give at least one flap count"))
+        elif any(not float(c).is_integer() for c in counts):
+            problems.append(
+                Problem(
+                    f"{self.path}.layout_counts",
+                    f"must be whole flap counts, got {[format_number(c) for c in counts]}",
+                )
+            )
+        problem = compensator_problem(
+            {
+                f"{self.path}.{name}": getattr(self, name)
+                for name in ("trail_num", "trail_den", "lead_num", "lead_den")
+            }
+        )
+        return problems + ([problem] if problem else [])
+
+
+def _trimmed(values: tuple[float, ...]) -> tuple[float, ...]:
+    """Polynomial coefficients without leading zeros (they carry no degree)."""
+    out = list(values)
+    while len(out) > 1 and out[0] == 0.0:
+        out.pop(0)
+    return tuple(out)
+
+
+def compensator_problem(polynomials: dict[str, tuple[float, ...] | None]) -> Problem | None:
+    """What is wrong with a user compensator given as its four polynomials, or None.
+
+    `polynomials` maps the keys ``control.trail_num``, ``control.trail_den``,
+    ``control.lead_num``, ``control.lead_den`` (in this order) to their
+    coefficients, highest power of s first (``None``: not set).  None set is
+    no compensator; otherwise all four must be set, each denominator must
+    have a non-zero coefficient and each transfer function must be proper.
+    """
+    given = {key: value for key, value in polynomials.items() if value is not None}
+    if not given:
+        return None
+    missing = [key for key in polynomials if key not in given]
+    if missing:
+        return Problem(
+            missing[0],
+            "the user compensator needs all four polynomials: set "
+            f"{', '.join(polynomials)} (highest power of s first), or none",
+        )
+    keys = list(polynomials)
+    for num_key, den_key in (keys[0:2], keys[2:4]):
+        num, den = _trimmed(given[num_key]), _trimmed(given[den_key])
+        for key, values in ((num_key, num), (den_key, den)):
+            if not values or (key == den_key and values[0] == 0.0):
+                return Problem(key, "must have a non-zero coefficient")
+        if len(num) > len(den):
+            return Problem(
+                num_key,
+                "the compensator must be proper (numerator degree <= denominator degree)",
+            )
+    return None
+
+
+#: Most output steps (``simulation.duration / simulation.time_step``) a simulation takes.
+MAX_SIMULATION_STEPS = 200_000
+
 
 @dataclass(frozen=True, kw_only=True)
 class Simulation(Params):
@@ -222,12 +288,40 @@ class Simulation(Params):
         2.0, kind="float", unit="deg", doc="initial sinusoidal twist at mid-span", gt=-45, lt=45
     )
 
+    def cross_checks(self) -> list[Problem]:
+        problems = []
+        if not self.speeds:
+            problems.append(Problem(f"{self.path}.speeds", "give at least one wind speed"))
+        step = f"{self.path}.time_step"
+        if self.time_step > self.duration:
+            problems.append(
+                Problem(
+                    step,
+                    f"must be <= simulation.duration ({format_number(self.duration)} s), "
+                    f"got {format_number(self.time_step)}",
+                )
+            )
+        elif self.duration / self.time_step > MAX_SIMULATION_STEPS:
+            problems.append(
+                Problem(
+                    step,
+                    f"must be >= {format_number(self.duration / MAX_SIMULATION_STEPS)} s, got "
+                    f"{format_number(self.time_step)}: it gives "
+                    f"{math.floor(self.duration / self.time_step):,} steps in "
+                    f"{format_number(self.duration)} s, and a simulation takes at most "
+                    f"{MAX_SIMULATION_STEPS:,}",
+                )
+            )
+        return problems
+
 
 __all__ = [
+    "MAX_SIMULATION_STEPS",
     "Analysis",
     "Control",
     "ControlSpeeds",
     "Simulation",
     "SpeedRange",
+    "compensator_problem",
     "parse_speed_range",
 ]

@@ -36,6 +36,7 @@ flow).
 from __future__ import annotations
 
 import math
+import threading
 import time
 from dataclasses import dataclass
 
@@ -43,10 +44,18 @@ import numpy as np
 import scipy.linalg as sla
 from numpy.typing import NDArray
 
-from core.control import DesignedController, closed_loop, design_at, design_request
+from core.control import (
+    DesignedController,
+    closed_loop,
+    design_at,
+    design_cost,
+    design_request,
+    model_states,
+)
 from core.errors import InputError, NumericalError, Problem
 from core.plant import Plant, check_speed, plant_equations
-from core.session import Session, check_key
+from core.progress import Phases, Progress, check_cancel
+from core.session import MAX_SIMULATION_STEPS, Session, check_key
 from core.simulation.deck import ModalDeck, initial_modal_twist
 from core.simulation.results import LoopHistory, SimulationResult
 
@@ -56,8 +65,14 @@ FLAP_LIMIT_DEG = 15.0
 #: Output steps evaluated per block of the exact march.
 _BLOCK = 64
 
-#: Upper bound on output steps (duration / time_step).
-MAX_STEPS = 200_000
+#: Measured CPU cost (s) of the response once the controller is designed, one
+#: BLAS thread, Great Belt (144-state plant, 11 flaps): 0.2-0.3 s (the plant's
+#: equations, the matrix exponentials and the eigenvalues; about as the square
+#: of the state count), plus 2.5e-6 s per output step (0.03 s for 12 000
+#: steps).  Next to a bridge design (1.4-1.7 s, `core.control.design_cost`) it
+#: sizes the two phases of a simulation's progress (`simulation_cost`).
+RESPONSE_COST = 0.3
+STEP_COST = 2.5e-6
 
 
 # --------------------------------------------------------------------------
@@ -75,7 +90,7 @@ def _settings(
 
     A value given here is checked with its session key's own limits
     (``simulation.duration``, ``simulation.time_step``, ``simulation.twist_deg``);
-    the step must also fit the duration and give at most `MAX_STEPS` steps.
+    the step must also fit the duration and give at most `MAX_SIMULATION_STEPS` steps.
     """
     sim = session.simulation
     d = sim.duration if duration is None else check_key("simulation.duration", duration)
@@ -85,10 +100,11 @@ def _settings(
         raise InputError(
             Problem("simulation.time_step", f"must be > 0 and <= the duration, got {dt:g}")
         )
-    if d / dt > MAX_STEPS:
+    if d / dt > MAX_SIMULATION_STEPS:
         raise InputError(
             Problem(
-                "simulation.time_step", f"gives more than {MAX_STEPS} steps; use a larger step"
+                "simulation.time_step",
+                f"gives more than {MAX_SIMULATION_STEPS:,} steps; use a larger step",
             )
         )
     return d, dt, twist
@@ -99,6 +115,12 @@ def _settings(
 # --------------------------------------------------------------------------
 
 
+def simulation_cost(session: Session, design: str, steps: int) -> tuple[float, float]:
+    """Estimated CPU cost (s) of one speed's ``(design, response)`` of `steps` output steps."""
+    scale = (model_states(session, "fe") / 144) ** 2
+    return design_cost(session, design), RESPONSE_COST * scale + STEP_COST * steps
+
+
 def _march(
     A: NDArray[np.float64],
     x0: NDArray[np.float64],
@@ -106,11 +128,13 @@ def _march(
     dt: float,
     steps: int,
     what: str = "response",
+    cancel: threading.Event | None = None,
 ) -> NDArray[np.float64]:
     """``rows @ x(j dt)`` for ``j = 0..steps`` of ``x' = A x``, shape (steps + 1, len(rows)).
 
     Exact discretisation: ``R e^{A j dt}`` for ``j < _BLOCK`` from one
     ``expm(A dt)``, then the block start advanced by ``expm(A _BLOCK dt)``.
+    ``cancel`` is checked at every block.
     """
     block = min(_BLOCK, steps + 1)
     step = sla.expm(A * dt)
@@ -124,6 +148,7 @@ def _march(
     x = np.array(x0, dtype=float)
     j = 0
     while j <= steps:
+        check_cancel(cancel)
         count = min(block, steps + 1 - j)
         out[j : j + count] = (stacked[: count * r] @ x).reshape(count, r)
         x = jump @ x
@@ -227,6 +252,8 @@ def simulate(
     duration: float | None = None,
     time_step: float | None = None,
     twist_deg: float | None = None,
+    progress: Progress | None = None,
+    cancel: threading.Event | None = None,
 ) -> SimulationResult:
     """Open- and closed-loop response of the bridge from an initial twist.
 
@@ -251,6 +278,12 @@ def simulate(
         and ``simulation.time_step``.
     twist_deg
         Twist at mid-span (deg); default ``simulation.twist_deg``.
+    progress
+        ``progress(done, total, text)`` after the design and at the end, in
+        estimated CPU milliseconds (`simulation_cost`).
+    cancel
+        Checked inside the design (`core.control.design_at`) and at every
+        block of the march.
 
     Returns
     -------
@@ -263,6 +296,8 @@ def simulate(
         ``simulation.design`` for a design that is not a bridge design).
     NumericalError
         No controller at this speed (synthesis failure).
+    Cancelled
+        ``cancel`` was set.
     """
     design = (
         session.simulation.design if design is None else check_key("simulation.design", design)
@@ -277,9 +312,18 @@ def simulate(
         gamma_factor=gamma_factor,
         order=order,
     )
-    designed = design_at(session, request, check_speed(speed))
+    speed = check_speed(speed)
+    design_est, response_est = simulation_cost(session, design, max(1, round(d / dt)))
+    phases = Phases(progress, [("design", design_est), ("response", response_est)])
+    phases.report("design", 0, 1, f"{design} design at {speed:g} m/s")
+    designed = design_at(session, request, speed, cancel=cancel)
     design_s = time.perf_counter() - start
-    return _simulate(session, designed, request.flaps, d, dt, math.radians(twist), design_s)
+    phases.report("response", 0, 1, f"response at {speed:g} m/s")
+    result = _simulate(
+        session, designed, request.flaps, d, dt, math.radians(twist), design_s, cancel
+    )
+    phases.finish(f"simulated at {speed:g} m/s")
+    return result
 
 
 def simulate_designed(
@@ -313,6 +357,7 @@ def _simulate(
     dt: float,
     theta0: float,
     design_s: float,
+    cancel: threading.Event | None = None,
 ) -> SimulationResult:
     clock = time.perf_counter()
     plant = designed.plant
@@ -339,7 +384,7 @@ def _simulate(
     x0 = np.zeros(plant.order)
     x0[:n] = eta0
     sig = _open_signals(plant, n)
-    out_open = _march(plant.A, x0, deck_rows @ sig.eta, dt, steps, "open-loop response")
+    out_open = _march(plant.A, x0, deck_rows @ sig.eta, dt, steps, "open-loop response", cancel)
 
     # closed loop, u = K y
     controller = designed.active
@@ -350,7 +395,13 @@ def _simulate(
     xc[:n] = eta0
     sig = _closed_signals(plant, n, G, Cu)
     out_closed = _march(
-        Acl, xc, np.vstack([deck_rows @ sig.eta, sig.beta]), dt, steps, "closed-loop response"
+        Acl,
+        xc,
+        np.vstack([deck_rows @ sig.eta, sig.beta]),
+        dt,
+        steps,
+        "closed-loop response",
+        cancel,
     )
     beta_deg = np.degrees(out_closed[:, 4:])
 
@@ -410,7 +461,7 @@ def _simulate(
 
 __all__ = [
     "FLAP_LIMIT_DEG",
-    "MAX_STEPS",
     "simulate",
     "simulate_designed",
+    "simulation_cost",
 ]

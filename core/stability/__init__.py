@@ -10,14 +10,16 @@ Modules:
   function, the independent check of the state-space critical speeds;
 * `analysis` -- the stability analysis the faces show (`run_stability` ->
   `StabilityResult`): critical speeds with their p-k check, complex mode
-  shapes and the modal-truncation check.
+  shapes and the modal-truncation check; `sweep_cost`, the estimated cost
+  that sizes a sweep's share of a longer job's progress.
 """
 
-from core.stability.analysis import StabilityResult, run_stability
+from core.stability.analysis import StabilityResult, run_stability, sweep_cost
 from core.stability.tracking import GROWTH_TOL
 
 __all__ = [
     "GROWTH_TOL",
     "StabilityResult",
     "run_stability",
+    "sweep_cost",
 ]

@@ -29,10 +29,40 @@ from core.aero import (
     state_matrix,
     truncation_check,
 )
-from core.progress import Progress, check_cancel
+from core.progress import Phases, Progress, check_cancel
 from core.session import Session
 from core.stability.pk import pk_flutter, static_divergence
 from core.stability.tracking import REAL_TOL, dominant_mode, nearest_branch, sweep
+
+#: Measured CPU cost (s) of the steps of a stability analysis, one BLAS thread,
+#: Great Belt session: one speed of the sweep (eigenvalues and tracking: 13 ms
+#: for the 144-state bridge model, 6.6 ms at 96 states, 2.2 ms at 48, 1.2 ms
+#: for the 12-state section: `speed_cost`), the bridge model's set-up
+#: (assembly and modes: 0.08 s), and the cross-check of one crossing (p-k
+#: 0.055 s on the bridge, 0.02 s on the section; the bridge's modal-truncation
+#: check 0.135 s).  They size the phases of the progress bar.
+SPEED_COST_144 = 11.8e-3
+SPEED_COST_MIN = 1.2e-3
+SETUP_COST = {"section": 0.0, "modal": 0.08}
+PK_COST = {"section": 0.02, "modal": 0.055}
+TRUNCATION_COST = 0.135
+
+#: Crossings the cross-check phase is sized for before the sweep finds them.
+EXPECTED_CROSSINGS = 2
+
+
+def speed_cost(states: int) -> float:
+    """Estimated CPU cost (s) of one speed of the sweep of a model with `states` states."""
+    return SPEED_COST_MIN + SPEED_COST_144 * (states / 144) ** 2
+
+
+def sweep_cost(kind: str, states: int, speeds: int) -> float:
+    """Estimated CPU cost (s) of `run_stability` without cross-checks.
+
+    `kind` is the basis kind (``"section"`` or ``"modal"``), `states` the
+    model's state count and `speeds` the number of speeds swept.
+    """
+    return SETUP_COST[kind] + speeds * speed_cost(states)
 
 
 @dataclass(frozen=True)
@@ -115,9 +145,17 @@ def run_stability(
         Also solve each critical speed by p-k with the exact ``C(k)`` (thin
         aerofoil) and, for the bridge, check the modal truncation against the
         full-order model.
+    progress
+        ``progress(done, total, text)`` after the set-up, each speed and each
+        cross-check; ``total`` in estimated CPU milliseconds (the cross-check
+        phase is sized for `EXPECTED_CROSSINGS` and shared by those found).
+    cancel
+        Checked at every eigen-solve of the sweep and its refinements and
+        before each cross-check (`core.errors.Cancelled`).
     """
     model = model or session.analysis.model
     speeds = speeds or session.analysis.speeds.values()
+    check_cancel(cancel)
     aero = aero_model(session, theory)
     section_info = None
     if model == "section":
@@ -136,6 +174,10 @@ def run_stability(
     def state(U: float) -> np.ndarray:
         return state_matrix(basis, aero, U)
 
+    thin = isinstance(aero, ThinAerofoil)
+    states = state(speeds[0]).shape[0]
+    phases = _phases(progress, basis.kind, states, len(speeds), cross_check, thin)
+    phases.report("setup", 1, 1, f"{model} model built")
     spectra, branches, crossings = sweep(
         state,
         basis.size,
@@ -143,20 +185,22 @@ def run_stability(
         basis.labels,
         omega,
         tol=session.analysis.refine_tol,
-        progress=progress,
+        progress=phases.part("sweep"),
         cancel=cancel,
     )
     critical = []
     stiffness = np.diag(np.asarray(basis.K))  # strain-energy weights of the coordinates
     torsional = "torsion" if basis.kind == "modal" else "pitch"
-    thin = isinstance(aero, ThinAerofoil)
     divergence_pk = (
         static_divergence(basis, half_chord=half_chord, rho=session.aero.rho)
         if cross_check and thin
         else []
     )
-    for crossing in crossings:
+    for n, crossing in enumerate(crossings):
         check_cancel(cancel)
+        if cross_check:
+            text = f"cross-check of the {crossing.kind} at {crossing.speed:.1f} m/s"
+            phases.report("checks", n, len(crossings), text)
         pk_speed = pk_freq = None
         if cross_check and thin and crossing.kind == "flutter":
             pk_speed, pk_freq = pk_flutter(
@@ -171,6 +215,7 @@ def run_stability(
             pk_freq = 0.0
         truncation = None
         if cross_check and basis.kind == "modal":
+            check_cancel(cancel)
             truncation = truncation_check(session, basis, aero, crossing, state)
         critical.append(
             CriticalSpeed(
@@ -186,6 +231,7 @@ def run_stability(
                 truncation=truncation,
             )
         )
+    phases.finish(f"{len(critical)} critical speed(s) found")
     real_tol = REAL_TOL
     lag_max = max(
         float(np.max(s.values.real[np.abs(s.values.imag) <= real_tol], initial=-np.inf))
@@ -214,4 +260,26 @@ def run_stability(
             "max_real_part_of_real_eigenvalues": lag_max,
         },
         section=section_info,
+    )
+
+
+def _phases(
+    progress: Progress | None,
+    kind: str,
+    states: int,
+    speeds: int,
+    cross_check: bool,
+    thin: bool,
+) -> Phases:
+    """The phases of a stability analysis, sized by their measured costs (`speed_cost`)."""
+    check = 0.0
+    if cross_check:
+        check = (PK_COST[kind] if thin else 0.0) + (TRUNCATION_COST if kind == "modal" else 0.0)
+    return Phases(
+        progress,
+        [
+            ("setup", SETUP_COST[kind]),
+            ("sweep", speeds * speed_cost(states)),
+            ("checks", EXPECTED_CROSSINGS * check),
+        ],
     )

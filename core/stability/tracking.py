@@ -20,8 +20,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 
-from core.errors import Cancelled
-from core.progress import Progress
+from core.progress import Progress, check_cancel
 
 #: An eigenvalue with |Im| below this (rad/s) counts as real.
 REAL_TOL = 1e-6
@@ -165,11 +164,13 @@ def refine(
     high: Spectrum,
     kind: str,
     tol: float,
+    cancel: threading.Event | None = None,
 ) -> Crossing:
     """Bisect between two speeds until the unstable count of `kind` changes within `tol`."""
     slot = 0 if kind == "flutter" else 1
     target = high.unstable()[slot]
     while high.speed - low.speed > tol:
+        check_cancel(cancel)  # each bisection step is one eigen-solve
         mid = 0.5 * (low.speed + high.speed)
         spec = spectrum(state(mid), n_coordinates, mid)
         if spec.unstable()[slot] >= target:
@@ -221,8 +222,7 @@ def sweep(
     crossings: list[Crossing] = []
     total = len(speeds)
     for i, U in enumerate(speeds):
-        if cancel is not None and cancel.is_set():
-            raise Cancelled("stability sweep cancelled")
+        check_cancel(cancel, "stability sweep cancelled")
         spec = spectrum(state(U), n_coordinates, U)
         if not branches:
             branches = start_branches(spec, labels, omega)
@@ -231,7 +231,8 @@ def sweep(
             previous = spectra[-1]
             for slot, kind in enumerate(("flutter", "divergence")):
                 if spec.unstable()[slot] > previous.unstable()[slot]:
-                    crossings.append(refine(state, n_coordinates, previous, spec, kind, tol))
+                    crossing = refine(state, n_coordinates, previous, spec, kind, tol, cancel)
+                    crossings.append(crossing)
         spectra.append(spec)
         if progress is not None:
             progress(i + 1, total, f"U = {U:g} m/s")

@@ -2,14 +2,27 @@
 
 from __future__ import annotations
 
+import threading
+import time
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
+from core.progress import Phases, Progress, check_cancel
 from core.session import Session
 from core.structure.assembly import assemble
-from core.structure.modes import displacement_field, natural_modes, rayleigh_damping
+from core.structure.modes import (
+    block_cost,
+    displacement_field,
+    natural_modes,
+    rayleigh_damping,
+)
+
+#: Measured CPU cost (s) per mode of the symmetry test and the result's shape
+#: (0.9 s for 1200 modes of a 3224-DOF model, one BLAS thread): sizes the last
+#: phase of the progress next to the eigenproblems' (`block_cost`).
+SHAPE_COST = 7.5e-4
 
 
 @dataclass(frozen=True)
@@ -57,7 +70,13 @@ class ModesResult:
         }
 
 
-def run_modes(session: Session, count: int | None = None) -> ModesResult:
+def run_modes(
+    session: Session,
+    count: int | None = None,
+    *,
+    progress: Progress | None = None,
+    cancel: threading.Event | None = None,
+) -> ModesResult:
     """Assemble the structure and compute its lowest natural modes.
 
     Parameters
@@ -66,13 +85,30 @@ def run_modes(session: Session, count: int | None = None) -> ModesResult:
         A validated session; its ``bridge`` block is used.
     count
         Number of modes; default ``analysis.mode_count``.
+    progress
+        ``progress(done, total, text)`` after the assembly and after each kind
+        of mode; the phases are sized by the assembly's measured time and the
+        eigenproblems' estimated cost (`core.structure.modes.block_cost`).
+    cancel
+        Checked after the assembly, before each kind of mode and at each
+        Lanczos step of a large one.
     """
     count = count or session.analysis.mode_count
+    check_cancel(cancel)
+    clock = time.process_time()
     model = assemble(session.bridge)
-    modes = natural_modes(model, count)
+    assembly_s = time.process_time() - clock
+    check_cancel(cancel)
+    kinds = model.dof_kind()
+    eigen_s = sum(block_cost(int(np.sum(kinds == kind))) for kind in set(kinds))
+    shapes_s = SHAPE_COST * count * len(set(kinds))
+    phases = Phases(progress, [("assembly", assembly_s), ("modes", eigen_s), ("shapes", shapes_s)])
+    phases.report("assembly", 1, 1, f"assembled {model.n_dof} DOFs")
+    modes = natural_modes(model, count, progress=phases.part("modes"), cancel=cancel)
     damping = rayleigh_damping(modes, session.bridge.damping_ratio)
     infos = []
     for i, omega in enumerate(modes.omega):
+        check_cancel(cancel)
         shape = displacement_field(model, modes.shapes[:, i], modes.kinds[i])
         peak = np.max(np.abs(shape))
         shape = shape / (peak if peak > 0 else 1.0)
@@ -90,6 +126,9 @@ def run_modes(session: Session, count: int | None = None) -> ModesResult:
                 shape=[round(float(v), 6) for v in shape],
             )
         )
+        if i % 64 == 63:
+            phases.report("shapes", i + 1, len(modes.omega), f"shape of mode {i + 1}")
+    phases.finish(f"{len(infos)} modes")
     cable = model.cable
     bridge = session.bridge
     cable_info = {

@@ -34,13 +34,12 @@ signs".
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
 import scipy.sparse as sp
 
-from core.session import GRAVITY, Bridge
+from core.session import GRAVITY, Bridge, main_span_index, span_elements
 
 DOF_NAMES = ("v", "rv", "l", "rl", "u", "t")
 V, RV, L, RL, U, T = range(6)
@@ -204,13 +203,17 @@ class Mesh:
 
 
 def build_mesh(bridge: Bridge) -> Mesh:
-    """Divide each span evenly into elements no longer than ``element_length``."""
+    """Divide each span evenly into elements no longer than ``element_length``.
+
+    The number of elements of each span is `core.session.span_elements`, the
+    count the session's own checks (model size, flaps) are made with.
+    """
     xs = [0.0]
     spans = []
     element_span = []
     start = 0.0
-    for i, length in enumerate(bridge.spans):
-        n = max(1, math.ceil(length / bridge.element_length - 1e-9))
+    counts = span_elements(bridge.spans, bridge.element_length)
+    for i, (length, n) in enumerate(zip(bridge.spans, counts, strict=True)):
         xs.extend(start + length * np.arange(1, n + 1) / n)
         element_span.extend([i] * n)
         spans.append((start, start + length))
@@ -219,7 +222,7 @@ def build_mesh(bridge: Bridge) -> Mesh:
         x=np.array(xs),
         span_bounds=spans,
         element_span=np.array(element_span),
-        main=len(bridge.spans) // 2,
+        main=main_span_index(bridge.spans),
     )
 
 
@@ -290,7 +293,7 @@ def cable_geometry(bridge: Bridge) -> CableGeometry:
     anchor = c.min_hanger if c.anchor_height is None else c.anchor_height
     xi, wts = np.polynomial.legendre.leggauss(64)
     lengths, slopes = [], []
-    main = len(bridge.spans) // 2
+    main = main_span_index(bridge.spans)
     for i, length in enumerate(bridge.spans):
         chord_slope = 0.0 if i == main else (tower - anchor) / length
         s = (xi + 1) / 2 * length

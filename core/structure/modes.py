@@ -14,6 +14,7 @@ Rayleigh damping is fitted on the first vertical and first torsional modes.
 
 from __future__ import annotations
 
+import threading
 from dataclasses import dataclass
 
 import numpy as np
@@ -21,6 +22,7 @@ import scipy.linalg as la
 import scipy.sparse.linalg as sla
 
 from core.errors import NumericalError
+from core.progress import Progress, check_cancel
 from core.structure.assembly import L, StructuralModel, T, V
 
 KIND_LETTER = {"vertical": "V", "torsional": "T", "lateral": "L"}
@@ -68,13 +70,49 @@ class Modes:
         raise NumericalError(f"no {wanted} mode among the {len(self.kinds)} computed")
 
 
-def _solve_block(K, M, count: int) -> tuple[np.ndarray, np.ndarray]:
+#: Measured CPU cost (s) of one block's eigenproblem, one BLAS thread: dense
+#: ``eigh`` about ``5e-10 n^3`` (0.1 s at n = 540, 0.86 s at 1346); shift-invert
+#: Lanczos about ``1e-6 n^2`` (2 s at n = 2694), though it varies widely with
+#: the spectrum.  They size the phases of the progress bar (`block_cost`).
+DENSE_COST = 5e-10
+SPARSE_COST = 1e-6
+
+
+def block_cost(n: int) -> float:
+    """Estimated CPU cost (s) of the eigenproblem of a block of `n` DOFs."""
+    return DENSE_COST * n**3 if n <= DENSE_LIMIT else SPARSE_COST * n**2
+
+
+def _inverse(K, cancel: threading.Event | None) -> sla.LinearOperator | None:
+    """``K^-1`` for shift-invert Lanczos at ``sigma = 0`` that checks `cancel`.
+
+    The same factorisation and solve as eigsh's own operator (``splu`` of the
+    CSC matrix), so the modes do not change; applied once per Lanczos step, it
+    lets a long solve stop on the cancel event.  ``None`` without an event
+    (eigsh then builds its own).
+    """
+    if cancel is None:
+        return None
+    lu = sla.splu(K)
+
+    def solve(x: np.ndarray) -> np.ndarray:
+        check_cancel(cancel)
+        return lu.solve(np.asarray(x).astype(K.dtype))
+
+    return sla.LinearOperator(K.shape, matvec=solve, dtype=K.dtype)
+
+
+def _solve_block(
+    K, M, count: int, cancel: threading.Event | None = None
+) -> tuple[np.ndarray, np.ndarray]:
     n = K.shape[0]
     count = min(count, n)
+    check_cancel(cancel)
     if n <= DENSE_LIMIT:
         w, v = la.eigh(K.toarray(), M.toarray(), subset_by_index=[0, count - 1])
     else:
-        w, v = sla.eigsh(K.tocsc(), k=count, M=M.tocsc(), sigma=0.0, which="LM")
+        K = K.tocsc()
+        w, v = sla.eigsh(K, k=count, M=M.tocsc(), sigma=0.0, which="LM", OPinv=_inverse(K, cancel))
         order = np.argsort(w)
         w, v = w[order], v[:, order]
     if np.any(w <= 0):
@@ -85,7 +123,13 @@ def _solve_block(K, M, count: int) -> tuple[np.ndarray, np.ndarray]:
     return np.sqrt(w), v
 
 
-def natural_modes(model: StructuralModel, count: int) -> Modes:
+def natural_modes(
+    model: StructuralModel,
+    count: int,
+    *,
+    progress: Progress | None = None,
+    cancel: threading.Event | None = None,
+) -> Modes:
     """The lowest `count` modes of each kind, merged in ascending frequency.
 
     Parameters
@@ -95,28 +139,38 @@ def natural_modes(model: StructuralModel, count: int) -> Modes:
     count
         Number of modes of each kind (vertical, torsional, lateral); fewer
         where a kind has fewer degrees of freedom.
+    progress
+        ``progress(done, total, text)`` after each kind, ``done`` and
+        ``total`` in estimated CPU milliseconds (`block_cost`).
+    cancel
+        Checked before each kind and at each Lanczos step of a large one.
     """
     kinds = model.dof_kind()
+    blocks = [(kind, np.flatnonzero(kinds == kind)) for kind in KIND_LETTER]
+    blocks = [(kind, idx) for kind, idx in blocks if len(idx)]
+    costs = [round(1000 * block_cost(len(idx))) + 1 for _, idx in blocks]
+    total = sum(costs)
     omegas, shapes, mode_kinds = [], [], []
-    for kind in ("vertical", "torsional", "lateral"):
-        idx = np.flatnonzero(kinds == kind)
-        if len(idx) == 0:
-            continue
+    for kind, idx in blocks:
         K = model.K[idx][:, idx]
         M = model.M[idx][:, idx]
-        w, v = _solve_block(K, M, count)
+        w, v = _solve_block(K, M, count, cancel)
         full = np.zeros((model.n_dof, len(w)))
         full[idx] = v
         omegas.append(w)
         shapes.append(full)
         mode_kinds += [kind] * len(w)
+        if progress is not None:
+            done = sum(costs[: len(omegas)])
+            progress(done, total, f"{len(w)} {KIND_NOUN[kind]} modes of {len(idx)} DOFs")
     omega = np.concatenate(omegas)
     order = np.argsort(omega, kind="stable")
     shape_matrix = np.hstack(shapes)[:, order]
     mode_kinds = [mode_kinds[i] for i in order]
-    symmetry = [
-        classify_symmetry(model, shape_matrix[:, j], kind) for j, kind in enumerate(mode_kinds)
-    ]
+    symmetry = []
+    for j, kind in enumerate(mode_kinds):
+        check_cancel(cancel)
+        symmetry.append(classify_symmetry(model, shape_matrix[:, j], kind))
     labels, seen = [], dict.fromkeys(KIND_LETTER, 0)
     for kind, sym in zip(mode_kinds, symmetry, strict=True):
         seen[kind] += 1

@@ -188,9 +188,18 @@ def worker_info() -> dict[str, Any]:
 
 
 def _connect(
-    workers: int | None, scheduler: str | None, client: Any, result: StudyResult
+    workers: int | None,
+    scheduler: str | None,
+    client: Any,
+    result: StudyResult,
+    cancel: threading.Event | None = None,
 ) -> tuple[Any, contextlib.ExitStack]:
-    """A Dask client (and what to close): given, remote or a new local cluster."""
+    """A Dask client (and what to close): given, remote or a new local cluster.
+
+    A local cluster closed after `cancel` was set has its worker processes
+    killed first: a graceful close waits for the running points (4 s measured
+    with one point running), a killed worker's point is lost anyway.
+    """
     import dask
     from distributed import Client
 
@@ -226,7 +235,7 @@ def _connect(
         result.notes.append(note)
     try:
         cluster = local_cluster(n)
-        stack.callback(cluster.close)
+        stack.callback(_close_cluster, cluster, cancel)
         local = Client(cluster, set_as_default=False)
         stack.callback(local.close)
     except BaseException:
@@ -234,8 +243,38 @@ def _connect(
         raise
     with contextlib.suppress(Exception):
         local.run(_ignore_sigint)
+    pids: dict[str, int] = {}
+    with contextlib.suppress(Exception):
+        pids = local.run(os.getpid)
+    stack.callback(_kill_if_cancelled, pids, cancel)  # runs first: the stack is LIFO
     result.scheduler = cluster.scheduler_address
     return local, stack
+
+
+#: How long (s) a cancelled study waits for its local cluster to close.
+CANCEL_CLOSE = 0.5
+
+
+def _close_cluster(cluster: Any, cancel: threading.Event | None) -> None:
+    """Close a local cluster; after a cancel, give it `CANCEL_CLOSE` seconds only."""
+    if cancel is None or not cancel.is_set():
+        cluster.close()
+        return
+    # the workers are killed (_kill_if_cancelled): their nannies' wait is all that is left
+    with contextlib.suppress(Exception):
+        cluster.close(timeout=CANCEL_CLOSE)
+
+
+def _kill_if_cancelled(pids: dict[str, int], cancel: threading.Event | None) -> None:
+    """Kill this study's own local worker processes (by pid) when it was cancelled."""
+    if cancel is None or not cancel.is_set():
+        return
+    import signal
+
+    for pid in set(pids.values()):
+        if pid != os.getpid():  # never this process (a threads cluster has none of its own)
+            with contextlib.suppress(OSError):
+                os.kill(pid, signal.SIGKILL)
 
 
 def _wait_for_workers(client: Any, cancel: threading.Event | None) -> None:

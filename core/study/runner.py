@@ -19,6 +19,7 @@ measured costs: ``docs/studies.md``, "Execution on Dask".
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import functools
 import os
 import threading
@@ -106,6 +107,7 @@ def run_study(
     progress: StudyProgress | None = None,
     cancel: threading.Event | None = None,
     task: Callable[..., dict[str, Any]] | None = None,
+    partial: Callable[[dict[str, Any]], None] | None = None,
 ) -> StudyResult:
     """Run every point of a study and append its record to ``out_path``.
 
@@ -161,6 +163,11 @@ def run_study(
         The function run per point, ``task(data, settings, params=...)``;
         default `run_point` (given ``cancel`` too in a direct run; tests
         substitute one that kills its worker).
+    partial
+        ``partial(data)`` after each point (and once before the first when
+        a resume reuses records): ``data`` is ``StudyResult.to_dict()`` of
+        the records so far, the other points ``pending``, in this process
+        (no need to read the results file back).
 
     Returns
     -------
@@ -246,6 +253,13 @@ def run_study(
         counts.failed = sum(1 for r in by_index.values() if r.get("status") != "ok")
         counts.report()
 
+        def show_partial() -> None:
+            if partial is not None:
+                partial(_so_far(result, plan.points, by_index, clock).to_dict())
+
+        if by_index:
+            show_partial()
+
         def accept(point: Point, record: dict[str, Any], fp: str) -> None:
             if record.get("fingerprint") != fp:  # a worker with other code: key by the request
                 record = {**record, "worker_fingerprint": record.get("fingerprint")}
@@ -256,6 +270,7 @@ def run_study(
             result.computed += 1
             counts.done += 1
             counts.failed += kept.get("status") != "ok"
+            show_partial()
 
         if todo and direct:
             results.begin()
@@ -270,7 +285,7 @@ def run_study(
                 results.begin,
                 counts,
                 cancel,
-                task or run_point,
+                task,
                 result,
                 workers=workers,
                 scheduler=scheduler,
@@ -282,8 +297,7 @@ def run_study(
                 f"the previous {out_path} ({kept}) is kept as {results.backup_file}; "
                 "the study started afresh"
             )
-    result.points = [by_index[i] for i in sorted(by_index)]
-    result.pending = [dict(p.params) for p in plan.points if p.index not in by_index]
+    result.points, result.pending = _split(plan.points, by_index)
     result.cancelled = bool(result.pending) and cancel is not None and cancel.is_set()
     if result.workers_lost and result.pending:
         result.notes.append(
@@ -291,6 +305,28 @@ def run_study(
         )
     result.elapsed_s = time.perf_counter() - clock
     return result
+
+
+def _split(
+    points: Sequence[Point], by_index: Mapping[int, dict[str, Any]]
+) -> tuple[list[dict[str, Any]], list[dict[str, Any]]]:
+    """``(records in grid order, params of the points without one)``."""
+    done = [by_index[i] for i in sorted(by_index)]
+    return done, [dict(p.params) for p in points if p.index not in by_index]
+
+
+def _so_far(
+    result: StudyResult,
+    points: Sequence[Point],
+    by_index: Mapping[int, dict[str, Any]],
+    clock: float,
+) -> StudyResult:
+    """The study as it stands: the records so far, the rest pending."""
+    done, pending = _split(points, by_index)
+    elapsed = time.perf_counter() - clock
+    return dataclasses.replace(
+        result, points=done, pending=pending, elapsed_s=elapsed, notes=list(result.notes)
+    )
 
 
 class _Counts:
@@ -336,6 +372,20 @@ def _run_direct(
         counts.report()
 
 
+#: The cancel events of the studies running in this process, by run token.  A
+#: point on a worker thread of this process (a threads cluster) stops on its
+#: study's event; a point in a worker process finds none and runs to its end
+#: (cancelling the study kills its own local worker processes instead).
+_CANCEL_EVENTS: dict[str, threading.Event] = {}
+
+
+def _point_here(
+    token: str, data: dict[str, Any], settings: dict[str, Any], *, params: dict[str, Any]
+) -> dict[str, Any]:
+    """`run_point` with the cancel event of study `token`, if it runs in this process."""
+    return run_point(data, settings, params=params, cancel=_CANCEL_EVENTS.get(token))
+
+
 def _call(
     task: Callable[..., dict[str, Any]],
     data: dict[str, Any],
@@ -353,8 +403,46 @@ def _run_dask(
     begin: Callable[[], None],
     counts: _Counts,
     cancel: threading.Event | None,
+    task: Callable[..., dict[str, Any]] | None,
+    result: StudyResult,
+    *,
+    workers: int | None,
+    scheduler: str | None,
+    client: Any,
+) -> None:
+    """Run the points on Dask; `run_point` (no `task`) stops on `cancel` in this process."""
+    token = os.urandom(4).hex()
+    if cancel is not None:
+        _CANCEL_EVENTS[token] = cancel
+    try:
+        _run_dask_points(
+            todo,
+            settings,
+            accept,
+            begin,
+            counts,
+            cancel,
+            task or functools.partial(_point_here, token),
+            result,
+            token,
+            workers=workers,
+            scheduler=scheduler,
+            client=client,
+        )
+    finally:
+        _CANCEL_EVENTS.pop(token, None)
+
+
+def _run_dask_points(
+    todo: list[tuple[Point, str]],
+    settings: dict[str, Any],
+    accept: Callable[[Point, dict[str, Any], str], None],
+    begin: Callable[[], None],
+    counts: _Counts,
+    cancel: threading.Event | None,
     task: Callable[..., dict[str, Any]],
     result: StudyResult,
+    token: str,
     *,
     workers: int | None,
     scheduler: str | None,
@@ -366,14 +454,13 @@ def _run_dask(
 
     if cancel is not None and cancel.is_set():
         return
-    dask_client, stack = cluster._connect(workers, scheduler, client, result)
+    dask_client, stack = cluster._connect(workers, scheduler, client, result, cancel)
     with stack:
         cluster._wait_for_workers(dask_client, cancel)
         if cancel is not None and cancel.is_set():
             return
         cluster._check_workers(dask_client, result)
         begin()
-        token = os.urandom(4).hex()
         futures = dask_client.map(
             _call,
             [task] * len(todo),

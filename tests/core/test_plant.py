@@ -359,7 +359,7 @@ def test_statespace_and_export_round_trip(long_span, tmp_path: Path):
     [
         ([], {"speed": 0.0}, "speed", "must be > 0"),
         ([], {"speed": -5.0}, "speed", "must be > 0"),
-        (["flaps.count=40"], {}, "flaps.count", "must be <= 37 main-span elements, got 40"),
+        (["flaps.count=40"], {}, "flaps.count", "must be <= 37, the elements of the main span"),
         (["aero.theory=flutter-derivatives"], {}, "aero.theory", "thin-aerofoil"),
         (["flaps.lead_width=16"], {}, "flaps.lead_width", "must be <"),
         (["section.half_chord=2.5"], {"model": "section"}, "flaps.trail_width", "must be <"),
@@ -367,10 +367,12 @@ def test_statespace_and_export_round_trip(long_span, tmp_path: Path):
     ],
 )
 def test_bad_requests_name_the_key(overrides, call, path, words):
-    session, _ = load_session("long-span-2400", overrides)
     kwargs = {"speed": 30.0, **call}
     speed = kwargs.pop("speed")
+    # a bad parameter is refused when the session is read (one validation path for
+    # the forms, the CLI and the engine); a bad argument when the plant is built
     with pytest.raises(InputError) as info:
+        session, _ = load_session("long-span-2400", overrides)
         build_plant(session, speed, **kwargs)
     assert path in info.value.paths
     assert words in str(info.value)

@@ -319,10 +319,10 @@ def test_compensator_errors_name_the_key(session, data):
 def test_a_failed_speed_gives_none_and_the_sweep_goes_on(session, monkeypatch):
     real = design_module._synthesise
 
-    def failing(plant, factor):
+    def failing(plant, factor, cancel=None):
         if plant.speed == 56.4:
             raise NumericalError("synthesis failed: injected")
-        return real(plant, factor)
+        return real(plant, factor, cancel)
 
     monkeypatch.setattr(design_module, "_synthesise", failing)
     result = robust_sweep(session, design="section", speeds=[50.0, 56.4, 60.0], order=4)
@@ -339,15 +339,18 @@ def test_cancel_stops_a_sweep(session):
 
     def progress(done, total, text):
         seen.append((done, total, text))
-        if done >= 1:
+        if "design at" in text:
             cancel.set()
 
     with pytest.raises(Cancelled):
         robust_sweep(
             session, design="section", speeds=SECTION_SPEEDS, progress=progress, cancel=cancel
         )
-    assert [step[:2] for step in seen] == [(0, len(SECTION_SPEEDS)), (1, len(SECTION_SPEEDS))]
-    assert "47.4 m/s" in seen[1][2]
+    designs = [text for _, _, text in seen if "design at" in text]
+    assert len(designs) == 1 and "47.4 m/s" in designs[0]  # stopped before the second
+    assert seen[0][2] == "open-loop stability of the section model"
+    assert len({total for _, total, _ in seen}) == 1
+    assert seen[-1][0] < seen[-1][1]
 
 
 @pytest.mark.parametrize(
@@ -394,10 +397,12 @@ def test_layout_study_reads_off_the_smallest_layout(session):
         [5, 19],
         speeds=[62.0, ABOVE_DIVERGENCE],
         target_gamma=6.0,
-        progress=lambda done, total, text: seen.append((done, total)),
+        progress=lambda done, total, text: seen.append((done, total, text)),
     )
     strict_json(result)
-    assert seen[-1] == (4, 4)
+    assert seen[-1][0] == seen[-1][1]  # full at the end only
+    assert all(done < total for done, total, _ in seen[:-1])
+    assert sum("flaps: fe design at" in text for _, _, text in seen) == 4
     few, many = result.rows
     assert few.count == 5 and many.count == 19
     assert many.limit_kind == "whole-range" and many.limit_speed == ABOVE_DIVERGENCE

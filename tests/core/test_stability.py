@@ -109,13 +109,13 @@ def test_cancel_stops_the_sweep(great_belt):
     calls = []
 
     def progress(done, total, message):
-        calls.append(done)
-        if done == 3:
+        calls.append(message)
+        if message == "U = 1 m/s":
             cancel.set()
 
     with pytest.raises(Cancelled):
         run_stability(great_belt, progress=progress, cancel=cancel)
-    assert calls[-1] == 3
+    assert calls == ["fe model built", "U = 0 m/s", "U = 1 m/s"]  # stopped before 2 m/s
 
 
 def test_no_crossing_is_reported_as_none(great_belt):

@@ -220,10 +220,10 @@ def test_check_grid_catches_what_the_design_would_reject(base):
     problems = {
         g.index: [p.path for p in g.problems] for g in check_grid(points, {"design": "fe"})
     }
-    # 500 flaps do not fit the 41 main-span elements; flutter derivatives have no flap loads
-    assert problems == {1: ["aero.theory"], 2: ["flaps.count"], 3: ["aero.theory", "flaps.count"]}
-    # the section design has one pair of flaps: the count does not matter
-    assert [g.index for g in check_grid(points, {"design": "section"})] == [1, 3]
+    # 500 flaps do not fit the 41 main-span elements (refused with the session itself,
+    # whatever the design); flutter derivatives have no flap loads
+    assert problems == {1: ["aero.theory"], 2: ["flaps.count"], 3: ["flaps.count"]}
+    assert [g.index for g in check_grid(points, {"design": "section"})] == [1, 2, 3]
 
 
 def test_nothing_runs_when_a_point_is_invalid(base, tmp_path):

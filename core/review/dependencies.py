@@ -1,0 +1,146 @@
+"""What each stored result depends on, and whether a stored result is still current.
+
+A stored result is out of date when a parameter it was computed from has
+changed since, and only then: changing ``flaps.count`` leaves the modal and
+stability results current (neither reads it), changing
+``bridge.element_length`` makes every result out of date.  `DEPENDENCIES`
+lists, for each stored job (`core.jobs.JOBS` with ``stored=True``), the
+parameter keys its runner reads with the job's default request (the one the
+app and ``report --compute`` store); a block's key stands for every key
+below it.  `result_fingerprint` hashes the values of those keys alone; the
+result's record keeps it (`core.review.result_record`) and
+`result_is_current` compares it with the session's.
+
+Declaring a key a job does not read only makes its result go out of date
+more often; leaving out a key it reads would show a stale result as
+current.  So keys a job reads on only one of its paths are declared
+(``section`` for the robust design: the section design reads it), and
+``tests/core/test_dependencies.py`` perturbs every key a job does not
+declare and checks that its result does not change.
+
+What the fingerprint cannot see: the content of files a key names
+(``aero.derivatives_table``), and options of a request that are not
+session keys (the study's variations): a result computed with other ones
+still looks current.  This was so before the fingerprints were per job.
+
+Records written before the fingerprints were per job hold the fingerprint of
+every parameter (`core.session.fingerprint`).  Such a record is current while
+no parameter at all has changed (then none of its own has either); after any
+change it is out of date, since it cannot tell which keys it depended on,
+until the result is computed again.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from typing import Any
+
+from core.session import Session, field_specs, fingerprint, get_path
+
+#: Keys the control plant reads (`core.plant.build_plant`, the bridge and the
+#: section plants): the structure, the flaps, the thin-aerofoil loads (the
+#: plant refuses any other theory) and the modes of the aeroelastic model.
+_PLANT = (
+    "bridge",
+    "section",
+    "flaps",
+    "aero.theory",
+    "aero.rho",
+    "aero.circulation",
+    "aero.fit_order",
+    "analysis.aero_modes",
+)
+#: Keys of the open-loop stability sweep a design starts with (thin aerofoil).
+_OPEN_LOOP = ("analysis.refine_tol",)
+#: The synthesis settings of every design.
+_DESIGN = ("control.gamma_factor", "control.order")
+#: The user compensator, swept beside the section design.
+_COMPENSATOR = ("control.trail_num", "control.trail_den", "control.lead_num", "control.lead_den")
+#: Every parameter block (a study point may vary any key).
+_EVERYTHING = ("bridge", "section", "aero", "flaps", "analysis", "control", "simulation")
+
+#: The parameter keys (or blocks) each stored job's result depends on.
+DEPENDENCIES: dict[str, tuple[str, ...]] = {
+    "modes": ("bridge", "analysis.mode_count"),
+    "stability": (
+        "bridge",
+        "section",
+        "aero",
+        "analysis.model",
+        "analysis.speeds",
+        "analysis.aero_modes",
+        "analysis.refine_tol",
+    ),
+    "plant": (*_PLANT, "control.plant_speed"),
+    "robust": (*_PLANT, *_OPEN_LOOP, *_DESIGN, *_COMPENSATOR, "control.design", "control.speeds"),
+    "controller": (*_PLANT, *_DESIGN, "control.design", "control.plant_speed"),
+    # The study's counts replace flaps.count and flaps.coverage: it reads the
+    # flaps' widths and servo only.
+    "layout": (
+        *(key for key in _PLANT if key != "flaps"),
+        "flaps.lead_width",
+        "flaps.trail_width",
+        "flaps.integral",
+        "flaps.actuator",
+        *_OPEN_LOOP,
+        *_DESIGN,
+        "control.layout_design",
+        "control.layout_counts",
+        "control.speeds",
+        "control.target_gamma",
+    ),
+    "simulation": (*_PLANT, *_DESIGN, "simulation"),
+    "study": _EVERYTHING,
+}
+
+#: Keys that are not parameters (no result depends on them).
+_NOT_PARAMETERS = ("format", "version", "name")
+
+
+def parameter_keys() -> list[str]:
+    """Every parameter key of a session (the leaves), in declaration order."""
+    return [key for key in field_specs(Session) if key not in _NOT_PARAMETERS]
+
+
+def _under(key: str, prefix: str) -> bool:
+    return key == prefix or key.startswith(prefix + ".")
+
+
+def dependency_keys(kind: str) -> list[str]:
+    """The parameter keys the result of `kind` depends on (every key for an unknown kind)."""
+    prefixes = DEPENDENCIES.get(kind, _EVERYTHING)
+    return [key for key in parameter_keys() if any(_under(key, p) for p in prefixes)]
+
+
+def result_fingerprint(kind: str, session: Session) -> str:
+    """Short hash of the values of the keys the result of `kind` depends on.
+
+    A kind with no entry in `DEPENDENCIES` depends on every parameter.
+    """
+    data = session.to_dict()
+    values: dict[str, Any] = {key: get_path(data, key) for key in dependency_keys(kind)}
+    canonical = json.dumps(values, sort_keys=True, separators=(",", ":"))
+    return hashlib.sha256(canonical.encode()).hexdigest()[:16]
+
+
+def result_is_current(kind: str, record: Any, session: Session) -> bool:
+    """Whether a stored result of `kind` was computed from the session's values.
+
+    True when the record's fingerprint is `result_fingerprint` of the
+    session, or (a record written before the fingerprints were per job) the
+    fingerprint of all of its parameters.
+    """
+    stored = record.get("fingerprint") if isinstance(record, dict) else None
+    if not isinstance(stored, str):
+        return False
+    return stored in (result_fingerprint(kind, session), fingerprint(session))
+
+
+__all__ = [
+    "DEPENDENCIES",
+    "dependency_keys",
+    "parameter_keys",
+    "result_fingerprint",
+    "result_is_current",
+]
