@@ -30,6 +30,7 @@ from __future__ import annotations
 import copy
 import threading
 import uuid
+from collections import deque
 from pathlib import Path
 from typing import Any
 
@@ -42,13 +43,12 @@ from textual.widgets import (
     DataTable,
     Footer,
     Header,
-    Input,
+    Label,
     ProgressBar,
     Static,
     TabbedContent,
     TabPane,
 )
-from textual_plotext import PlotextPlot
 
 from core.jobs import JOBS as REGISTRY
 from core.session import (
@@ -65,9 +65,20 @@ from flaptui.files import (
 )
 from flaptui.forms import FORM_GROUPS, FormEditing, ParamField, display_values
 from flaptui.running import JobRunning
-from flaptui.screens import HelpScreen, plain
+from flaptui.screens import HelpScreen, OrderedInput, plain
 from flaptui.sessions import SessionFiles
-from flaptui.views import CONTROL_JOBS, EMPTY_TEXT, JOBS, ResultViews
+from flaptui.views import EMPTY_TEXT, JOBS, ResultPlot, ResultViews
+from flaptui.zoom import MessagesScreen, ZoomScreen
+
+#: How the Study tab is used (its help line; the whole text is the tooltip).
+STUDY_HELP = (
+    "Variations KEY=V1,V2,... or KEY=a:b:c, separated by ';'; design, speeds and target"
+    " from the Control form. ctrl+p 'Run design study' runs it; enter on a row opens"
+    " that point as a session."
+)
+
+#: Status texts and notifications kept for the messages screen (F12).
+MESSAGES_KEPT = 200
 
 KEYS = {
     "modes": " (F5)",
@@ -78,9 +89,23 @@ KEYS = {
 }
 
 # --------------------------------------------------------------------------
+# The status line and the command palette
 # --------------------------------------------------------------------------
-# Command palette
-# --------------------------------------------------------------------------
+
+
+class StatusLine(Static):
+    """The one-line status; its recent texts are kept (F12, or a click, shows them)."""
+
+    def update(self, content: Any = "", *, layout: bool = True) -> None:
+        text = str(content)
+        self.tooltip = text or None  # the whole text, also when the line cuts it
+        record = getattr(self.app, "record_status", None)
+        if record is not None:
+            record(text)
+        super().update(content, layout=layout)
+
+    def on_click(self) -> None:
+        self.app.run_action("messages")
 
 
 class FlaptuiCommands(Provider):
@@ -98,6 +123,8 @@ class FlaptuiCommands(Provider):
         ("Save session as", "save_as", "Choose a new file (F3)"),
         ("Open session", "open", "Open a session file (ctrl+o)"),
         ("New session", "new", "Start from the Great Belt template (ctrl+n)"),
+        ("Show plot full screen", "zoom", "The figure shown, over the whole terminal (z, F11)"),
+        ("Show messages", "messages", "The status line's recent messages in full (F12)"),
         ("Show help", "help", "Keys and how the app works (F1)"),
     ]
 
@@ -126,37 +153,25 @@ class FlaptuiApp(FormEditing, SessionFiles, JobRunning, ResultViews, App):
 
     TITLE = "flaptui"
     COMMANDS = App.COMMANDS | {FlaptuiCommands}
+    # The footer shows the keys in this order and cuts the rest at narrow widths:
+    # help and save first, so that 80 columns show them; every key is in the help.
     BINDINGS = [
+        Binding("f1", "help", "Help"),
+        Binding("ctrl+s,f2", "save", "Save"),
         Binding("f5", "run_modes", "Modes"),
         Binding("f6", "run_stability", "Stability"),
-        Binding("f7", "run_plant", "Plant"),
         Binding("f9", "run_robust", "Robust"),
-        Binding("f10", "run_simulation", "Simulate", show=False),
-        Binding("f8", "cancel", "Cancel"),
-        Binding("ctrl+s,f2", "save", "Save"),
-        Binding("f3", "save_as", "Save as"),
+        Binding("f8", "cancel", "Cancel"),  # shown while a job runs
+        Binding("z,f11", "zoom", "Zoom"),
+        Binding("f7", "run_plant", "Plant"),
         Binding("ctrl+o,f4", "open", "Open"),
+        Binding("f3", "save_as", "Save as"),
+        Binding("f12", "messages", "Messages"),
+        Binding("f10", "run_simulation", "Simulate", show=False),
         Binding("ctrl+n", "new", "New", show=False),
-        Binding("f1", "help", "Help"),
-        Binding("ctrl+q", "quit", "Quit", priority=True),
+        Binding("ctrl+q", "quit", "Quit", priority=True, show=False),
     ]
-    CSS = """
-    #main { height: 1fr; }
-    .study-row { height: auto; }
-    #study-vary { width: 4fr; }
-    #study-workers { width: 1fr; }
-    #status-bar { height: 1; background: $panel; }
-    #status { width: 1fr; }
-    #progress { width: 20; }
-    #elapsed { width: 10; }
-    .banner { height: auto; padding: 0 1; }
-    .banner.-stale { background: $warning 30%; }
-    #summary { text-style: bold; padding: 0 1; height: auto; }
-    .results-row { height: 1fr; }
-    DataTable { height: auto; max-height: 12; }
-    PlotextPlot { height: 1fr; min-height: 12; }
-    .form { padding: 0 1; }
-    """
+    CSS_PATH = "app.tcss"
 
     def __init__(self, path: Path | str | None = None) -> None:
         super().__init__()
@@ -164,7 +179,7 @@ class FlaptuiApp(FormEditing, SessionFiles, JobRunning, ResultViews, App):
         self.data: dict[str, Any] = {}
         self.dirty = False
         self.cancel_event = threading.Event()
-        self.job: str | None = None
+        self._job: str | None = None
         self.job_started = 0.0
         self.problems: dict[str, str] = {}
         self.initial = Path(path) if path else None
@@ -174,6 +189,21 @@ class FlaptuiApp(FormEditing, SessionFiles, JobRunning, ResultViews, App):
         self.generation = 0  # counts the sessions loaded; a job's messages carry its own
         self.stamp: FileStamp | None = None  # the open file as last read or written
         self.recovery_held = False  # a recovery copy waits for the user's choice
+        self.messages: deque[str] = deque(maxlen=MESSAGES_KEPT)  # status texts, notifications
+
+    @property
+    def job(self) -> str | None:
+        """The job running, if any."""
+        return self._job
+
+    @job.setter
+    def job(self, value: str | None) -> None:
+        self._job = value
+        self.refresh_bindings()  # the footer shows Cancel only while a job runs
+
+    def check_action(self, action: str, parameters: tuple[object, ...]) -> bool | None:
+        # F8 and its footer key exist while a job runs (the palette entry always).
+        return action != "cancel" or self._job is not None
 
     # ---- layout
 
@@ -186,78 +216,131 @@ class FlaptuiApp(FormEditing, SessionFiles, JobRunning, ResultViews, App):
         return Static(EMPTY_TEXT[widget_id], id=widget_id[1:], classes=classes, markup=False)
 
     def compose(self) -> ComposeResult:
+        # Each result tab scrolls (keyboard: tab to it, then the arrows and page
+        # keys; the mouse wheel); its plots have a height that fits their axes.
         yield Header()
         with TabbedContent(id="main", initial="parameters"):
             with TabPane("Parameters", id="parameters"):
-                yield Static("", id="validity", classes="banner", markup=False)
+                yield Static("", id="validity", markup=False)
                 yield TabbedContent(id="forms")
-            with TabPane("Modes", id="modes"):
+            with TabPane("Modes", id="modes"), VerticalScroll(classes="pane"):
                 yield self.banner("#modes-banner")
                 yield DataTable(id="modes-table", cursor_type="row")
-                yield PlotextPlot(id="modes-plot")
-            with TabPane("Stability", id="stability"):
+                yield ResultPlot(id="modes-plot")
+            with TabPane("Stability", id="stability"), VerticalScroll(classes="pane"):
                 yield self.banner("#stability-banner")
-                yield self.banner("#summary", classes="")
+                yield self.banner("#summary")
                 yield DataTable(id="critical-table", cursor_type="row")
-                with TabbedContent(id="stability-plots"):
+                with TabbedContent(id="stability-plots", classes="plots"):
                     with TabPane("Root locus", id="plot-locus"):
-                        yield PlotextPlot(id="locus-plot")
+                        yield ResultPlot(id="locus-plot")
                     with TabPane("Frequency", id="plot-frequency"):
-                        yield PlotextPlot(id="frequency-plot")
+                        yield ResultPlot(id="frequency-plot")
                     with TabPane("Damping", id="plot-damping"):
-                        yield PlotextPlot(id="damping-plot")
+                        yield ResultPlot(id="damping-plot")
                     with TabPane("Mode shape", id="plot-shape"):
-                        yield PlotextPlot(id="shape-plot")
-            with TabPane("Plant", id="plant"):
+                        yield ResultPlot(id="shape-plot")
+            with TabPane("Plant", id="plant"), VerticalScroll(classes="pane"):
                 yield self.banner("#plant-banner")
                 yield self.banner("#plant-summary")
-                with TabbedContent(id="plant-plots"):
+                with TabbedContent(id="plant-plots", classes="plots"):
                     with TabPane("Poles", id="plot-poles"):
-                        yield PlotextPlot(id="poles-plot")
+                        yield ResultPlot(id="poles-plot")
                     with TabPane("Frequency response", id="plot-response"):
-                        yield PlotextPlot(id="response-plot")
-            with TabPane("Control", id="control"):
+                        yield ResultPlot(id="response-plot")
+            with TabPane("Control", id="control"), VerticalScroll(classes="pane"):
                 yield self.banner("#control-help")
-                for job in CONTROL_JOBS:
-                    yield self.banner(f"#{job}-banner")
-                with TabbedContent(id="control-plots"):
+                # Each job's banner is on its own plot's tab: one line above each plot.
+                with TabbedContent(id="control-plots", classes="plots"):
                     with TabPane("Robustness", id="plot-robust"):
-                        yield PlotextPlot(id="robust-plot")
-                    with TabPane("Controller", id="plot-controller"):
-                        yield PlotextPlot(id="map-plot")
-                        yield PlotextPlot(id="entries-plot")
+                        yield self.banner("#robust-banner")
+                        yield ResultPlot(id="robust-plot")
+                    # Two plots, each tall enough for its axes: this tab scrolls.
+                    with TabPane("Controller", id="plot-controller"), VerticalScroll():
+                        yield self.banner("#controller-banner")
+                        yield ResultPlot(id="map-plot", classes="half")
+                        yield ResultPlot(id="entries-plot", classes="half")
                     with TabPane("Layout", id="plot-layout"):
-                        yield PlotextPlot(id="layout-plot")
-                    with TabPane("Simulation", id="plot-simulation"):
-                        yield PlotextPlot(id="pitch-plot")
-                        yield PlotextPlot(id="flaps-plot")
-            with TabPane("Study", id="study"):
-                yield Static(
-                    "Variations, separated by ';' (KEY=V1,V2,... or KEY=a:b:c); the design,"
-                    " speeds and target come from the Control form. ctrl+p 'Run design study'"
-                    " runs it; enter on a row opens that point as a session.",
-                    id="study-help",
-                    classes="banner",
-                )
+                        yield self.banner("#layout-banner")
+                        yield ResultPlot(id="layout-plot")
+                    with TabPane("Simulation", id="plot-simulation"), VerticalScroll():
+                        yield self.banner("#simulation-banner")
+                        yield ResultPlot(id="pitch-plot", classes="half")
+                        yield ResultPlot(id="flaps-plot", classes="half")
+            with TabPane("Study", id="study"), VerticalScroll(classes="pane"):
                 with Horizontal(classes="study-row"):
-                    yield Input(
+                    yield Label("vary", classes="study-label")
+                    yield OrderedInput(
                         value="flaps.count=5,11,19",
                         placeholder="flaps.count=5,11,19; control.gamma_factor=1.1,1.3",
                         id="study-vary",
+                        compact=True,
+                        tooltip=STUDY_HELP,
                     )
-                    yield Input(value="2", placeholder="workers", id="study-workers")
+                    yield Label("workers", classes="study-label")
+                    yield OrderedInput(
+                        value="2", placeholder="workers", id="study-workers", compact=True
+                    )
+                yield Static(STUDY_HELP, id="study-help", classes="banner", markup=False)
                 yield self.banner("#study-banner")
                 yield DataTable(id="study-table", cursor_type="row")
-                yield PlotextPlot(id="study-plot")
+                yield ResultPlot(id="study-plot")
         with Horizontal(id="status-bar"):
-            yield Static("ready", id="status", markup=False)
+            yield StatusLine("ready", id="status", markup=False)
             yield ProgressBar(id="progress", show_eta=False)
             yield Static("", id="elapsed")
         yield Footer()
 
     def notify(self, message: str, *, markup: bool = False, **options: Any) -> None:
-        """A notification; its text (paths, names, messages) is shown as it is."""
+        """A notification; its text (paths, names, messages) is shown as it is.
+
+        It is kept with the status line's messages (F12 shows them): a
+        notification goes after a few seconds.
+        """
+        self.messages.append(plain(message))
         super().notify(plain(message), markup=markup, **options)
+
+    def record_status(self, text: str) -> None:
+        """Keep a status text for the messages (F12); a job's progress replaces its last."""
+        if not text:
+            return
+        last = self.messages[-1] if self.messages else ""
+        prefix = text.split(": ", 1)[0]
+        if prefix in JOBS.values() and last.split(": ", 1)[0] == prefix:
+            self.messages[-1] = text
+        else:
+            self.messages.append(text)
+
+    def action_messages(self) -> None:
+        if not isinstance(self.screen, MessagesScreen):
+            self.push_screen(MessagesScreen(self.messages))
+
+    def shown_plot(self) -> ResultPlot | None:
+        """The plot with focus, else the drawn plot with most of itself on screen."""
+        focused = self.base.focused
+        if isinstance(focused, ResultPlot) and focused.drawing is not None:
+            return focused
+        best, best_area = None, 0
+        for plot in self.base.query(ResultPlot):
+            region = plot.region  # empty while its tab is not shown
+            for ancestor in plot.ancestors:
+                if isinstance(ancestor, VerticalScroll):
+                    region = region.intersection(ancestor.region)
+                    break
+            if plot.drawing is not None and region.area > best_area:
+                best, best_area = plot, region.area
+        return best
+
+    def action_zoom(self) -> None:
+        """Show the figure shown (or focused) over the whole terminal."""
+        if self.screen is not self.base:
+            return  # a dialog is open
+        plot = self.shown_plot()
+        if plot is None or plot.drawing is None:
+            self.notify("No figure shown to zoom: the result tabs have them.")
+            return
+        draw, args = plot.drawing
+        self.push_screen(ZoomScreen(draw, args, color=not self.no_color))
 
     async def on_mount(self) -> None:
         path = self.initial or last_session()
@@ -265,7 +348,6 @@ class FlaptuiApp(FormEditing, SessionFiles, JobRunning, ResultViews, App):
             # The bundled Great Belt opens as a template, never as a file to save
             # over: it may be the package's own copy (or the repository's).
             await self.open_template()
-        self.set_interval(0.25, self.tick)
         others = untitled_copies(self.recovery_path())
         if others:
             self.notify(

@@ -4,9 +4,11 @@ A report is a list of blocks (headings, paragraphs, tables, preformatted
 figures) rendered as Markdown (default) or HTML.  It shows the parameters
 (with units, and what differs from the bundled Great Belt reference), the
 validation status of the models used (the matching sections of
-`docs/validation.md`), every stored result with its provenance, and a clear
-OUT OF DATE mark on results whose parameters have changed since.  It never
-recomputes: the CLI's ``--compute`` runs what is missing and says so.
+`docs/validation.md`), every stored result with its provenance and the
+parameters it depends on, and a clear OUT OF DATE mark on results one of
+whose parameters has changed since (`core.review.result_status`; the
+fingerprint of all the parameters is shown as the session's identity only).
+It never recomputes: the CLI's ``--compute`` runs what is missing and says so.
 
 Everything from the session (its name, values, stored results) is shown as
 text: control characters are escaped (`flaptui.text.printable`), HTML is
@@ -24,7 +26,7 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
-from core.review import parameter_rows, result_status
+from core.review import DEPENDENCIES, parameter_rows, result_status
 from core.session import Session, fingerprint
 from flaptui import __version__, plots
 from flaptui.text import printable
@@ -94,8 +96,9 @@ def build_report(
         blocks.append(
             Block(
                 "p",
-                "**OUT OF DATE: " + ", ".join(stale) + "** were computed from other parameters "
-                "than the ones below; re-run them before relying on their numbers.",
+                "**OUT OF DATE: " + ", ".join(stale) + "** were computed from other values "
+                "of parameters they depend on than the ones below; re-run them before "
+                "relying on their numbers.",
             )
         )
     blocks.append(Block("h2", "Parameters"))
@@ -124,6 +127,7 @@ def build_report(
                 "p",
                 f"Computed {s.computed} by flaptui {s.flaptui}, fingerprint `{s.fingerprint}`"
                 + (f"; method: {method}" if method else "")
+                + f"; depends on {', '.join(DEPENDENCIES.get(s.kind, ('every parameter',)))}"
                 + ("" if s.current else " **OUT OF DATE**")
                 + ".",
             )

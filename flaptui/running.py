@@ -1,11 +1,19 @@
-"""Running the engine's jobs from the app, and the messages their workers post.
+"""Running the engine's jobs from the app, and the messages their readers post.
 
 `JobRunning` is the part of `flaptui.app.FlaptuiApp` that starts a job
 (`core.jobs.run_job`, as the CLI does), shows its progress, cancels it and
-stores its result.  Workers never touch widgets: they post typed messages
-(`JobProgress`, `JobDone`, `JobFailed`, `StudyUpdate`) carrying the session
-they were started for (`generation`), so a late result of a session no
-longer open is dropped.
+stores its result.  A job runs in a process of its own (`flaptui.worker`),
+so the engine's Python loops never hold this interpreter and F8 can end any
+job within a second.  One reader thread per job turns the child's events
+into typed messages (`JobProgress`, `JobPartial`, `JobDone`, `JobFailed`),
+throttled (`Throttle`: at most about 10 progress and 2
+partial messages a second, always the latest), each carrying the session
+it was started for (`generation`), so a late result of a session no longer
+open is dropped.  Workers never touch widgets.
+
+While idle nothing moves: the progress bar stands still (indeterminate only
+until a job's first progress) and the elapsed counter's timer runs only
+while a job does.
 """
 
 from __future__ import annotations
@@ -14,11 +22,13 @@ import copy
 import dataclasses
 import threading
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 from textual import work
 from textual.css.query import NoMatches
 from textual.message import Message
+from textual.timer import Timer
 from textual.widgets import (
     DataTable,
     Input,
@@ -26,14 +36,14 @@ from textual.widgets import (
     Static,
     TabbedContent,
 )
+from textual.worker import get_current_worker
 
-from core.errors import Cancelled, InputError, NumericalError
+from core.errors import InputError
 from core.jobs import Request, StudyRequest, run_job
-from core.review import result_record
 from core.session import (
     Session,
 )
-from flaptui import plots
+from flaptui import plots, worker
 from flaptui.screens import ChoiceScreen, plain
 from flaptui.views import CONTROL_JOBS, JOBS
 
@@ -60,10 +70,12 @@ class JobDone(JobMessage):
         self.result = record["data"]
 
 
-class StudyUpdate(JobMessage):
-    def __init__(self, data: dict) -> None:
+class JobPartial(JobMessage):
+    """Results so far (the final ``to_dict()``'s shape, the rows finished)."""
+
+    def __init__(self, job: str, data: dict) -> None:
         super().__init__()
-        self.data = data
+        self.job, self.data = job, data
 
 
 class JobFailed(JobMessage):
@@ -72,8 +84,102 @@ class JobFailed(JobMessage):
         self.job, self.error, self.cancelled = job, error, cancelled
 
 
+def job_message(job: str, event: worker.Event) -> JobMessage:
+    """The app's message for one event of a job's worker."""
+    if isinstance(event, worker.Progress):
+        return JobProgress(job, event.done, event.total, event.text)
+    if isinstance(event, worker.Partial):
+        return JobPartial(job, event.data)
+    if isinstance(event, worker.Done):
+        return JobDone(job, event.record)
+    return JobFailed(job, event.error, cancelled=event.cancelled)
+
+
+class Throttle:
+    """Forward a job's events at a bounded rate, always the latest.
+
+    Progress goes on at most every `progress_every` s and partial results at
+    most every `partial_every` s (each the latest held back, forwarded when
+    due: `flush`); the first of each goes at once.
+
+    Parameters
+    ----------
+    forward
+        Called with each event let through.
+    progress_every, partial_every
+        Least interval between two forwarded events of that kind (s).
+    clock
+        Monotonic clock (s), replaceable in tests.
+    """
+
+    def __init__(
+        self,
+        forward: Callable[[worker.Event], None],
+        *,
+        progress_every: float = 0.1,
+        partial_every: float = 0.5,
+        clock: Callable[[], float] = time.monotonic,
+    ) -> None:
+        self.forward = forward
+        self.every = {worker.Progress: progress_every, worker.Partial: partial_every}
+        self.last = {worker.Progress: -1e18, worker.Partial: -1e18}
+        self.pending: dict[type, worker.Event] = {}
+        self.clock = clock
+
+    def offer(self, event: worker.Event) -> None:
+        """Take one event: forwarded now or held back (an outcome always goes now)."""
+        if isinstance(event, worker.Done):
+            self.pending.clear()  # the result replaces the progress and the rows so far
+            self.forward(event)
+        elif isinstance(event, worker.Failed):
+            self.pending.pop(worker.Progress, None)
+            self.flush(final=True)  # a cancelled study still shows its finished points
+            self.forward(event)
+        else:
+            self.pending[type(event)] = event
+            self.flush()
+
+    def flush(self, final: bool = False) -> None:
+        """Forward the held-back events that are due (all of them if `final`)."""
+        now = self.clock()
+        for kind, event in list(self.pending.items()):
+            if final or now - self.last[kind] >= self.every[kind]:
+                del self.pending[kind]
+                self.last[kind] = now
+                self.forward(event)
+
+    def due(self) -> float | None:
+        """Seconds until a held-back event is due (None: nothing held back)."""
+        if not self.pending:
+            return None
+        now = self.clock()
+        return max(0.0, min(self.last[k] + self.every[k] - now for k in self.pending))
+
+
 class JobRunning:
     """Starting, following and cancelling jobs (mixed into the app)."""
+
+    #: Where jobs run: ``"process"`` (a child process, `flaptui.worker`) or
+    #: ``"thread"`` (this process; for tests that replace this module's `run_job`).
+    job_backend = "process"
+    #: The child's engine entry point, ``"module:function"`` (tests: a fake engine).
+    job_runner = worker.DEFAULT_RUNNER
+    job_handle: worker.JobProcess | worker.JobThread | None = None
+    elapsed_timer: Timer | None = None
+    elapsed_text = ""
+
+    def on_mount(self) -> None:
+        # Still while idle: a bar without a total would bounce (and use CPU).
+        self.base.query_one("#progress", ProgressBar).update(total=1, progress=0)
+        if self.job_backend == "process":
+            # The forkserver imports the engine in the background (its own
+            # process), so the first job starts in milliseconds too.
+            self.call_after_refresh(worker.warm_up)
+
+    def on_unmount(self) -> None:
+        handle = self.job_handle
+        if handle is not None:
+            handle.end()  # closing the app ends its job
 
     # ---- analyses
 
@@ -182,8 +288,11 @@ class JobRunning:
         self.job = job
         self.job_started = time.monotonic()
         self.cancel_event = threading.Event()
+        # Indeterminate until the job's first progress gives its total.
         self.base.query_one("#progress", ProgressBar).update(total=None, progress=0)
         self.set_status(f"running the {JOBS[job]}...")
+        if self.elapsed_timer is None:
+            self.elapsed_timer = self.set_interval(0.25, self.tick)
         self.run_job(job, session, request, self.cancel_event, self.generation)
 
     def ask_study_mode(self, request: StudyRequest) -> bool:
@@ -223,6 +332,15 @@ class JobRunning:
         )
         return True
 
+    def job_worker(
+        self, job: str, session: Session, request: Request | None
+    ) -> worker.JobProcess | worker.JobThread:
+        """The handle that runs one job, on `job_backend`."""
+        if self.job_backend == "thread":
+            # This module's `run_job`, looked up now (tests replace it).
+            return worker.JobThread(job, session, request, run_job)
+        return worker.JobProcess(job, session, request, runner=self.job_runner)
+
     @work(thread=True, exclusive=True, exit_on_error=False, group="analysis")
     def run_job(
         self,
@@ -232,47 +350,40 @@ class JobRunning:
         cancel: threading.Event,
         generation: int,
     ) -> None:
-        def post(message: JobMessage) -> None:
+        """Read one job's events until its outcome and post them, throttled.
+
+        `cancel` is set by F8 and by opening another session; the handle
+        then ends the job within `flaptui.worker.GRACE` s and a little more.
+        """
+
+        def post(event: worker.Event) -> None:
+            message = job_message(job, event)
             message.generation = generation
             self.post_message(message)
 
-        def progress(done: int, total: int, text: str) -> None:
-            post(JobProgress(job, done, total, text))
-
-        started = time.monotonic()
+        reader = get_current_worker()
+        handle = self.job_handle = self.job_worker(job, session, request)
+        throttle = Throttle(post)
         try:
-            if isinstance(request, StudyRequest):
-                progress = self.study_progress(session, request, progress, post)
-            result = run_job(job, session, request, progress=progress, cancel=cancel)
-            if getattr(result, "cancelled", False):
-                raise Cancelled("study cancelled")
-            record = result_record(session, job, result.to_dict(), time.monotonic() - started)
-        except Cancelled:
-            post(JobFailed(job, "cancelled", cancelled=True))
-            return
-        except (InputError, NumericalError) as exc:
-            post(JobFailed(job, str(exc)))
-            return
-        except Exception as exc:
-            post(JobFailed(job, f"{type(exc).__name__}: {exc}"))
-            return
-        post(JobDone(job, record))
-
-    def study_progress(self, session: Session, request: StudyRequest, progress, post):
-        """Progress that also shows the finished points in the table as they arrive."""
-        from core.study import load_study
-
-        base = session.to_dict()
-
-        def study_progress(done: int, total: int, text: str) -> None:
-            progress(done, total, text)
-            try:
-                partial = load_study(base, request.varies, {}, out_path=request.out_path)
-            except (InputError, OSError):
-                return
-            post(StudyUpdate(partial.to_dict()))
-
-        return study_progress
+            handle.start()
+            while True:
+                if cancel.is_set() or reader.is_cancelled:
+                    handle.cancel()
+                due = throttle.due()
+                event = handle.next_event(0.05 if due is None else min(due, 0.05))
+                if event is None:
+                    throttle.flush()
+                    continue
+                throttle.offer(event)
+                if isinstance(event, worker.Done | worker.Failed):
+                    break
+        except Exception as exc:  # a fault of the runner itself: say so, never hang
+            handle.end()
+            post(worker.Failed(worker.failure_text(exc)))
+        finally:
+            if self.job_handle is handle:
+                self.job_handle = None
+        handle.reap()
 
     def action_cancel(self) -> None:
         if self.job is None:
@@ -281,13 +392,23 @@ class JobRunning:
         self.cancel_event.set()
         self.set_status(f"cancelling the {JOBS[self.job]}...")
 
+    def job_ended(self, progress: int = 0) -> None:
+        """Idle again: no job, a still bar (full after a result), no timer."""
+        self.job = None
+        self.base.query_one("#progress", ProgressBar).update(total=1, progress=progress)
+        if self.elapsed_timer is not None:
+            self.elapsed_timer.stop()
+            self.elapsed_timer = None
+        self.tick()
+
     def stale(self, message: JobMessage) -> bool:
         """Whether a job's message is of a session no longer open (then it is dropped)."""
+        if not self.screen_stack:  # the app is closing: its screens have gone
+            return True
         if message.generation == self.generation:
             return False
         if isinstance(message, JobDone | JobFailed):
-            self.job = None  # that job has ended; its results belong to no open session
-            self.base.query_one("#progress", ProgressBar).update(total=1, progress=0)
+            self.job_ended()  # that job has ended; its results belong to no open session
         return True
 
     def on_job_progress(self, message: JobProgress) -> None:
@@ -301,7 +422,7 @@ class JobRunning:
     def on_job_done(self, message: JobDone) -> None:
         if self.stale(message):
             return
-        self.job = None
+        self.job_ended(progress=1)
         previous = (self.data.get("results") or {}).get("robust")
         if message.job == "robust" and isinstance(previous, dict) and "data" in previous:
             self.robust_history = [*self.robust_history, previous["data"]][-3:]
@@ -309,7 +430,6 @@ class JobRunning:
         self.dirty = True
         self.update_title()
         self.show_results()
-        self.base.query_one("#progress", ProgressBar).update(total=1, progress=1)
         text = f"{JOBS[message.job]} done in {message.record['seconds']:.1f} s"
         if message.job == "stability":
             critical = message.result["critical"]
@@ -328,15 +448,14 @@ class JobRunning:
         self.set_status(text)
         self.schedule_recovery()
 
-    def on_study_update(self, message: StudyUpdate) -> None:
-        if not self.stale(message):
-            self.show_study(message.data)
+    def on_job_partial(self, message: JobPartial) -> None:
+        if not self.stale(message) and message.job == self.job:
+            self.show_partial(message.job, message.data)
 
     def on_job_failed(self, message: JobFailed) -> None:
         if self.stale(message):
             return
-        self.job = None
-        self.base.query_one("#progress", ProgressBar).update(total=1, progress=0)
+        self.job_ended()
         if message.cancelled:
             self.set_status(f"{JOBS[message.job]} cancelled; previous results kept")
             self.notify(f"The {JOBS[message.job]} was cancelled.")
@@ -350,8 +469,12 @@ class JobRunning:
         self.base.query_one("#status", Static).update(plain(text).replace("\n", " "))
 
     def tick(self) -> None:
+        """Show the running job's elapsed time (nothing, and no redraw, when idle)."""
         try:
             elapsed = self.base.query_one("#elapsed", Static)
         except NoMatches:  # the app is shutting down
             return
-        elapsed.update(f"{time.monotonic() - self.job_started:6.1f} s" if self.job else "")
+        text = f"{time.monotonic() - self.job_started:6.1f} s" if self.job else ""
+        if text != self.elapsed_text:
+            self.elapsed_text = text
+            elapsed.update(text)

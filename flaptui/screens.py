@@ -2,17 +2,20 @@
 
 Every text that may hold user data (paths, session names, messages) is shown
 without markup interpretation and with control characters escaped (`plain`).
+`OrderedInput` is the text editor of the dialogs and the forms: its editing
+keys keep their order with the characters typed, however busy the app is.
 """
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Iterable, Sequence
 from pathlib import Path
 
-from textual import on
+from textual import events, on
 from textual.app import ComposeResult
 from textual.binding import Binding
 from textual.containers import Horizontal, Vertical, VerticalScroll
+from textual.content import Content
 from textual.screen import ModalScreen
 from textual.widgets import Button, DirectoryTree, Input, Static
 
@@ -22,13 +25,42 @@ def plain(text: object) -> str:
     return "".join(c if c in "\n\t" or c.isprintable() else repr(c)[1:-1] for c in str(text))
 
 
+#: Key modifiers that make a key a command, never a character typed (``alt+2``).
+MODIFIERS = frozenset({"alt", "ctrl", "super", "hyper", "meta"})
+
+
+class OrderedInput(Input):
+    """An `Input` whose editing keys (backspace, arrows, ...) act in the order typed.
+
+    Textual types a printable key in the focused `Input` at once, but runs a
+    key binding such as backspace only after the key has bubbled up to the
+    app and back.  While the app's queue is busy (redrawing results, a job's
+    messages), the characters typed after a backspace overtake it: clearing a
+    field and typing ``inf`` left ``f``.  Here the editor's own bindings run
+    when the key reaches it, so no key is lost or reordered; keys it does not
+    bind (F-keys, tab, ...) go on as before.  A key with a modifier (``alt+2``,
+    which a terminal sends as ESC 2) types nothing.
+    """
+
+    async def _on_key(self, event: events.Key) -> None:
+        if event.is_printable:
+            if MODIFIERS.intersection(event.key.split("+")[:-1]):
+                event.prevent_default()  # alt+2 (ESC 2) is a key, not a "2" to type
+            return  # else typed by `Input._on_key`, next in the method resolution order
+        for binding in self._bindings.key_to_bindings.get(event.key, ()):
+            if not binding.priority and await self.app.run_action(binding.action, self):
+                event.stop()
+                event.prevent_default()  # handled: `Input` and the app must not run it again
+                return
+
+
 HELP_KEYS = (
     ("F5", "Run modal analysis"),
     ("F6", "Run stability analysis"),
     ("F7", "Build the control plant (flaps in, deck pitch out)"),
     ("F9", "Run robust design (control.design over control.speeds)"),
     ("F10", "Run time simulation at simulation.speeds"),
-    ("F8", "Cancel the running analysis"),
+    ("F8", "Cancel the running analysis (in the footer while one runs)"),
     ("ctrl+s F2", "Save session"),
     ("F3", "Save session as"),
     ("ctrl+o F4", "Open session"),
@@ -36,7 +68,15 @@ HELP_KEYS = (
     ("ctrl+p", "Command palette: every action by name"),
     ("F1", "This help"),
     ("ctrl+q", "Quit"),
-    ("tab", "Next field; arrows move in tables and tabs"),
+    ("z F11", "Zoom the plot shown (or focused) to the full screen; escape closes"),
+    ("F12", "Messages: recent status texts and notifications in full (or click the status)"),
+    (
+        "tab",
+        "Next field or pane; arrows/page keys scroll a pane or move in a table, as the"
+        " mouse wheel does",
+    ),
+    ("escape", "Leave the field being edited; in a dialog: the answer that loses nothing"),
+    ("y / n", "Answer a yes/no dialog; left/right move between its buttons"),
 )
 
 
@@ -62,18 +102,41 @@ class HelpScreen(ModalScreen[None]):
         )
 
 
+def initial_keys(labels: dict[str, str]) -> dict[str, str]:
+    """Answer id by the first letter of its label (lower case), where no other label shares it."""
+    firsts = [label[:1].lower() for label in labels.values()]
+    return {
+        label[:1].lower(): answer
+        for answer, label in labels.items()
+        if label[:1].isalpha() and firsts.count(label[:1].lower()) == 1
+    }
+
+
+def key_label(label: str, keyed: bool) -> Content:
+    """A button label, its first letter underlined when that letter answers."""
+    content = Content(label)
+    return content.stylize("underline", 0, 1) if keyed else content
+
+
 class ChoiceScreen(ModalScreen[str]):
     """A question with one button per answer; the result is the answer's id.
 
     ``escape`` gives the ``escape`` answer: always the one that loses nothing.
+    Left and right move between the buttons; the underlined first letter of an
+    answer (where no other answer starts with it) gives that answer.
     """
 
-    BINDINGS = [Binding("escape", "escape", "Cancel")]
+    BINDINGS = [
+        Binding("escape", "escape", "Cancel"),
+        Binding("left", "app.focus_previous", "Previous answer", show=False),
+        Binding("right", "app.focus_next", "Next answer", show=False),
+    ]
     DEFAULT_CSS = """
     ChoiceScreen { align: center middle; }
     ChoiceScreen > Vertical { width: 76; height: auto; border: thick $warning; padding: 1; }
     ChoiceScreen Horizontal { height: auto; margin: 1 0 0 0; }
     ChoiceScreen Button { margin: 0 1 0 0; }
+    ChoiceScreen .dialog-hint { color: $text-muted; }
     """
 
     def __init__(
@@ -88,16 +151,34 @@ class ChoiceScreen(ModalScreen[str]):
         super().__init__()
         self.question, self.answers = question, tuple(answers)
         self.escape, self.first = escape, focus or escape
+        self.keys = initial_keys({answer: label for answer, label, _ in self.answers})
+
+    def hint(self) -> str:
+        """The line under the question that says which keys answer."""
+        labels = {answer: label for answer, label, _ in self.answers}
+        return (
+            "underlined letter or enter answers; left/right move; "
+            f"escape: {labels.get(self.escape, self.escape)}"
+        )
 
     def compose(self) -> ComposeResult:
         with Vertical():
             yield Static(plain(self.question), markup=False)
+            yield Static(self.hint(), classes="dialog-hint", markup=False)
             with Horizontal():
                 for answer, label, variant in self.answers:
-                    yield Button(label, variant=variant, id=answer)  # type: ignore[arg-type]
+                    keyed = self.keys.get(label[:1].lower()) == answer
+                    shown = key_label(plain(label), keyed)
+                    yield Button(shown, variant=variant, id=answer)  # type: ignore[arg-type]
 
     def on_mount(self) -> None:
         self.query_one(f"#{self.first}", Button).focus()
+
+    def on_key(self, event: events.Key) -> None:
+        answer = self.keys.get(event.key)
+        if answer is not None:
+            event.stop()
+            self.dismiss(answer)
 
     @on(Button.Pressed)
     def answer(self, event: Button.Pressed) -> None:
@@ -109,17 +190,41 @@ class ChoiceScreen(ModalScreen[str]):
 
 
 class ConfirmScreen(ChoiceScreen):
-    """A yes/no question (``#yes``, ``#no``); the result is True for yes."""
+    """A yes/no question (``#yes``, ``#no``); the result is True for yes.
 
-    def __init__(self, question: str, yes: str = "Yes, discard") -> None:
-        super().__init__(question, [("yes", yes, "error"), ("no", "No", "primary")], escape="no")
+    The buttons say the action (``Discard`` / ``Cancel``, ``Overwrite`` /
+    ``Cancel``); ``y`` and ``n`` answer, as do the labels' first letters.
+    """
+
+    def __init__(self, question: str, yes: str = "Discard", no: str = "Cancel") -> None:
+        super().__init__(question, [("yes", yes, "error"), ("no", no, "primary")], escape="no")
+        self.keys.update(y="yes", n="no")  # over a label's own letter
+        self.labels = (yes, no)
+
+    def hint(self) -> str:
+        yes, no = self.labels
+        return f"y: {yes}; n or escape: {no}; left/right move, enter answers"
 
     def dismiss(self, result=None):  # type: ignore[override]
         return super().dismiss(result == "yes")
 
 
+class SessionTree(DirectoryTree):
+    """A directory tree of folders and session files (``*.json``) only."""
+
+    def filter_paths(self, paths: Iterable[Path]) -> Iterable[Path]:
+        return [path for path in paths if path.suffix.lower() == ".json" or is_folder(path)]
+
+
+def is_folder(path: Path) -> bool:
+    try:
+        return path.is_dir()
+    except OSError:  # unreadable, a loop of links: nothing to open in it
+        return False
+
+
 class PathScreen(ModalScreen[Path | None]):
-    """Pick a file (open) or type a path (save as), starting in `sessions/`."""
+    """Pick a file (open) or type a path (save as), starting in the folder `start`."""
 
     BINDINGS = [Binding("escape", "cancel", "Cancel")]
     DEFAULT_CSS = """
@@ -138,8 +243,8 @@ class PathScreen(ModalScreen[Path | None]):
             yield Static(
                 f"{self.title_text}  (type a path or pick a file; escape cancels)", markup=False
             )
-            yield DirectoryTree(self.start)
-            yield Input(value=self.default, placeholder="path/to/session.json", id="path")
+            yield SessionTree(self.start)
+            yield OrderedInput(value=self.default, placeholder="path/to/session.json", id="path")
             with Horizontal():
                 yield Button("OK", variant="primary", id="ok")
                 yield Button("Cancel", id="cancel")

@@ -13,6 +13,7 @@ from __future__ import annotations
 import copy
 import json
 import time
+from dataclasses import dataclass
 from pathlib import Path
 
 from core.errors import InputError
@@ -39,6 +40,15 @@ from flaptui.files import (
     write_kept,
 )
 from flaptui.screens import ChoiceScreen, ConfirmScreen, PathScreen
+
+
+@dataclass(frozen=True)
+class OpenedFile:
+    """A session file read and validated, not shown yet."""
+
+    data: dict
+    path: Path  # the file read (the name given, resolved)
+    stamp: FileStamp | None  # the file as it was when read
 
 
 class SessionFiles:
@@ -279,7 +289,8 @@ class SessionFiles:
                         self.save_to(path)
 
                 self.push_screen(
-                    ConfirmScreen(f"{path} exists. Overwrite it?", yes="Overwrite"), overwrite
+                    ConfirmScreen(f"{path} exists. Overwrite it?", yes="Overwrite", no="Cancel"),
+                    overwrite,
                 )
                 return
             self.save_to(path)
@@ -298,14 +309,35 @@ class SessionFiles:
                     self.drop_recovery()  # the user discarded what it holds
                 then()
 
-        self.push_screen(ConfirmScreen("The session has unsaved changes. Discard them?"), answered)
+        self.push_screen(
+            ConfirmScreen(
+                "The session has unsaved changes. Discard them?", yes="Discard", no="Cancel"
+            ),
+            answered,
+        )
+
+    def open_folder(self) -> Path:
+        """Where Open starts: the open file's folder, else `sessions/`, else the bundled one."""
+        if self.path is not None and self.path.parent.is_dir():
+            return self.path.parent
+        return self.sessions_folder()
 
     def action_open(self) -> None:
-        def chosen(path: Path | None) -> None:
-            if path is not None:
-                self.confirm_discard(lambda: self.run_worker(self.open_file(path)))
+        """Pick a file; read and check it, then ask about unsaved changes, then show it.
 
-        self.push_screen(PathScreen("Open session", self.sessions_folder()), chosen)
+        A file that cannot be opened is reported and nothing is asked; the
+        data shown is the data read (a change on disk in between is seen at
+        save time, through the stamp taken when it was read).
+        """
+
+        def chosen(path: Path | None) -> None:
+            if path is None:
+                return
+            opened = self.read_file(path)
+            if opened is not None:
+                self.confirm_discard(lambda: self.run_worker(self.show_file(opened)))
+
+        self.push_screen(PathScreen("Open session", self.open_folder()), chosen)
 
     async def open_path(self, path: Path) -> bool:
         return await self.open_file(path)
@@ -316,6 +348,14 @@ class SessionFiles:
         A recovery copy newer than the file is offered (`offer_recovery`);
         a recovery copy opened itself becomes a new, unsaved session.
         """
+        opened = self.read_file(path)
+        if opened is None:
+            return False
+        await self.show_file(opened, quiet=quiet)
+        return True
+
+    def read_file(self, path: Path) -> OpenedFile | None:
+        """Read and validate a session file; None (and a notification) if it cannot be opened."""
         try:
             # stamped before it is read: a change in between is seen as one at save time
             source = resolve_session_path(path)
@@ -325,14 +365,19 @@ class SessionFiles:
             validate(checked)
         except InputError as exc:
             self.notify(f"Cannot open {path}:\n{exc}", severity="error", timeout=20)
-            return False
+            return None
         except Exception as exc:
             self.notify(f"Cannot open {path}: {exc!r}", severity="error", timeout=20)
-            return False
+            return None
+        return OpenedFile(data, resolved, stamp)
+
+    async def show_file(self, opened: OpenedFile, *, quiet: bool = False) -> None:
+        """Show a session file already read (`read_file`); offer a newer recovery copy."""
+        data, resolved, stamp = opened.data, opened.path, opened.stamp
         if is_recovery_copy(resolved):
             await self.load_data(data, None, dirty=True)
             self.notify(f"Opened the recovery copy {resolved} as a new, unsaved session.")
-            return True
+            return
         recovery = recovery_path(resolved, self.instance)
         try:
             newer = stamp is not None and recovery.stat().st_mtime_ns > stamp.mtime_ns
@@ -343,7 +388,6 @@ class SessionFiles:
             self.notify(f"Opened {resolved}")
         if newer:
             self.offer_recovery(recovery, data)
-        return True
 
     async def open_template(self, name: str | None = None, *, dirty: bool = False) -> None:
         """The bundled Great Belt as an untitled session (ctrl+s asks where to save it)."""

@@ -5,19 +5,30 @@ Stability, Plant, Control and Study tabs from ``data["results"]`` and empties
 them again (`clear_results`) when another session is opened, so that no view
 shows the results of a session that is not open.  The figures and table rows
 come from the plotting layer shared with the CLI (`flaptui.plots`).
+
+A view never takes the app down: a figure that cannot be drawn shows why in
+its place (`ResultPlot`, `draw_figure`), a table that cannot be filled shows
+the error as its one row, and a stored result a view cannot read says so in
+its banner.  Partial results of a running job (`show_partial`) are drawn
+with the same views.
 """
 
 from __future__ import annotations
 
+import copy
+from collections.abc import Callable
 from typing import Any
 
+from rich.text import Text
 from textual.widgets import DataTable, ProgressBar, Static
 from textual_plotext import PlotextPlot
 
 from core.errors import InputError
 from core.jobs import JOBS as REGISTRY
-from core.session import fingerprint, validate
+from core.jobs import result_is_current
+from core.session import Session, validate
 from flaptui import plots
+from flaptui.text import one_line
 
 #: The jobs the app runs, by name, with the words it shows (from the engine's registry).
 JOBS = {name: job.title for name, job in REGISTRY.items() if job.stored}
@@ -25,6 +36,14 @@ JOBS = {name: job.title for name, job in REGISTRY.items() if job.stored}
 #: The jobs whose results are shown on the Control tab.
 CONTROL_JOBS = ("robust", "controller", "layout", "simulation")
 
+#: The keys that run each job, named in the banners.
+RUN_KEYS = {
+    "modes": "F5",
+    "stability": "F6",
+    "plant": "F7",
+    "robust": "F9",
+    "simulation": "F10",
+}
 
 #: What each text of the result views says before its job has run, and again
 #: after another session is opened (no view keeps the previous session's results).
@@ -34,11 +53,61 @@ EMPTY_TEXT = {
     "#summary": "",
     "#plant-banner": "No plant yet: F7 builds it at control.plant_speed with the flaps form.",
     "#plant-summary": "",
-    "#control-help": "F9 robust design, F10 simulation; the palette (ctrl+p) has the controller"
-    " map and the flap-layout study.",
-    **{f"#{job}-banner": "" for job in CONTROL_JOBS},
-    "#study-banner": "",
+    "#control-help": "F9 robust design, F10 simulation; ctrl+p: controller map, flap layout.",
+    "#robust-banner": "No robust design yet: F9 runs it.",
+    "#controller-banner": f"No controller map yet: ctrl+p '{REGISTRY['controller'].label}'.",
+    "#layout-banner": f"No flap-layout study yet: ctrl+p '{REGISTRY['layout'].label}'.",
+    "#simulation-banner": "No simulation yet: F10 runs it.",
+    "#study-banner": f"No study yet: ctrl+p '{REGISTRY['study'].label}'. Enter on a row opens it.",
 }
+
+#: The columns of the study table after the varied keys, with their units.
+STUDY_COLUMNS = ("flutter (m/s)", "divergence (m/s)", "target speed (m/s)", "status")
+
+
+class ResultPlot(PlotextPlot):
+    """A plot that builds a copy of its figure, and says why it cannot instead of raising.
+
+    plotext builds the figure when the widget renders, and its build
+    changes the figure: a log axis is applied to the data in place, so a
+    second build (any redraw: a resize, a tab shown again) takes the log of
+    the log and fails.  Each render builds a copy.  A figure plotext cannot
+    build at all would otherwise end the app from inside the compositor.
+    `drawing` is the plotting function and arguments drawn last (the zoom
+    draws them again).
+    """
+
+    ALLOW_MAXIMIZE = False
+    can_focus = True  # tab reaches a plot: the page keys then scroll its pane, z zooms it
+    drawing: tuple[Callable[..., None], tuple[Any, ...]] | None = None
+
+    def render(self):
+        figure = self._plot
+        self._plot = copy.deepcopy(figure)
+        try:
+            return super().render()
+        except Exception as exc:  # a figure plotext cannot build: say so in its place
+            return Text(f"This figure cannot be drawn ({type(exc).__name__}: {one_line(exc)}).")
+        finally:
+            self._plot = figure
+
+
+def draw_figure(plot: PlotextPlot, draw: Callable[..., None], args: tuple, color: bool) -> None:
+    """Draw ``draw(plt, *args)`` into `plot`; an error is shown as the figure's title."""
+    plot.plt.clear_figure()
+    try:
+        plots.figure(plot.plt, draw, *args, color=color)
+    except Exception as exc:  # a result this figure cannot read: say so, keep the app
+        plot.plt.clear_figure()
+        plot.plt.title(f"cannot draw this figure: {one_line(type(exc).__name__)}: {one_line(exc)}")
+    if isinstance(plot, ResultPlot):
+        plot.drawing = (draw, args)
+    plot.refresh()
+
+
+def stamp(stored: dict) -> str:
+    """When a stored result was computed, to the minute (``2026-12-17 02:50``)."""
+    return str(stored.get("computed", "?"))[:16].replace("T", " ")
 
 
 class ResultViews:
@@ -48,13 +117,14 @@ class ResultViews:
     data: dict[str, Any]
     problems: dict[str, str]
     robust_history: list[dict]
+    no_color: bool
     unshown: set[str]  # stored results that could not be drawn (said once per session)
 
-    def current_fingerprint(self) -> str | None:
+    def current_session(self) -> Session | None:
         if self.problems:
             return None
         try:
-            return fingerprint(validate(self.data))
+            return validate(self.data)
         except InputError:
             return None
 
@@ -62,61 +132,105 @@ class ResultViews:
         """Empty every result view: tables, plots, banners, the progress bar."""
         self.unshown = set()
         for widget_id, text in EMPTY_TEXT.items():
-            widget = self.base.query_one(widget_id, Static)
-            widget.update(text)
-            widget.remove_class("-stale")
+            self.set_banner(widget_id, text)
+            self.base.query_one(widget_id, Static).remove_class("-stale")
         for table in self.base.query(DataTable):
             table.clear(columns=True)
         for plot in self.base.query(PlotextPlot):
             plot.plt.clear_figure()
+            if isinstance(plot, ResultPlot):
+                plot.drawing = None
             plot.refresh()
         self.base.query_one("#progress", ProgressBar).update(total=1, progress=0)
 
+    def set_banner(self, widget_id: str, text: str) -> None:
+        """One line of a view; the whole text is its tooltip (a line may be cut)."""
+        widget = self.base.query_one(widget_id, Static)
+        widget.update(text)
+        widget.tooltip = text or None
+
     def show_results(self) -> None:
-        current = self.current_fingerprint()
+        current = self.current_session()
         results = self.data.get("results") or {}
         for job in JOBS:
-            banner = self.base.query_one(f"#{job}-banner", Static)
             stored = results.get(job)
             if not isinstance(stored, dict) or "data" not in stored:
                 continue
-            stale = stored.get("fingerprint") != current
-            when = stored.get("computed", "?")
-            banner.update(
-                f"OUT OF DATE: parameters changed since this {JOBS[job]} ({when}); re-run it."
+            stale = current is None or not result_is_current(job, stored, current)
+            when = stamp(stored)
+            again = RUN_KEYS.get(job, "the palette")
+            self.set_banner(
+                f"#{job}-banner",
+                f"OUT OF DATE: parameters changed since this {JOBS[job]} ({when}); "
+                f"{again} re-runs it."
                 if stale
                 else f"{JOBS[job].capitalize()} of the current parameters ({when}, "
-                f"fingerprint {stored.get('fingerprint')})."
+                f"fingerprint {stored.get('fingerprint')}).",
             )
-            banner.set_class(stale, "-stale")
-        for job, show in (
-            ("modes", self.show_modes),
-            ("stability", self.show_stability),
-            ("plant", self.show_plant),
-            ("study", self.show_study),
-            ("robust", self.show_robust),
-            ("controller", self.show_controller),
-            ("layout", self.show_layout),
-            ("simulation", self.show_simulation),
-        ):
+            self.base.query_one(f"#{job}-banner", Static).set_class(stale, "-stale")
+        for job, show in self.views().items():
             stored = results.get(job)
             if not isinstance(stored, dict) or "data" not in stored:
                 continue
             try:
                 show(stored["data"])
             except Exception as exc:  # a stored result the views cannot read: say so, go on
-                if job in self.unshown:
-                    continue
-                self.unshown.add(job)
-                self.notify(
-                    f"The stored {JOBS[job]} cannot be shown ({type(exc).__name__}: {exc}); "
-                    "re-run it.",
-                    severity="warning",
+                self.view_failed(job, exc)
+
+    def views(self) -> dict[str, Callable[[dict], None]]:
+        """The view of each job's result."""
+        return {
+            "modes": self.show_modes,
+            "stability": self.show_stability,
+            "plant": self.show_plant,
+            "study": self.show_study,
+            "robust": self.show_robust,
+            "controller": self.show_controller,
+            "layout": self.show_layout,
+            "simulation": self.show_simulation,
+        }
+
+    def view_failed(self, job: str, exc: Exception) -> None:
+        """A result its view cannot show: said in its banner, and once as a notification."""
+        words = f"{type(exc).__name__}: {one_line(exc)}"
+        self.set_banner(f"#{job}-banner", f"The {JOBS[job]} cannot be shown ({words}).")
+        if job in self.unshown:
+            return
+        self.unshown.add(job)
+        self.notify(
+            f"The stored {JOBS[job]} cannot be shown ({words}); re-run it.", severity="warning"
+        )
+
+    def show_partial(self, job: str, data: dict) -> None:
+        """Results of a running job so far (layout: flap counts done; study: points done)."""
+        try:
+            if job == "layout":
+                done = len(data.get("rows") or ())
+                total = self.layout_total(data)
+                self.set_banner(
+                    "#layout-banner",
+                    f"Flap-layout study running: {done} of {total} flap counts done.",
                 )
+                self.show_layout(data)
+            elif job == "study":
+                self.show_study(data)
+        except Exception as exc:  # a partial result is never worth a crash
+            self.view_failed(job, exc)
+
+    def layout_total(self, data: dict) -> int | str:
+        """The flap counts of the running layout study (from the result, else the session)."""
+        counts = data.get("counts")
+        if isinstance(counts, list | tuple):
+            return len(counts)
+        try:
+            return len(validate(self.data).control.layout_counts)
+        except InputError:
+            return "?"
 
     def show_robust(self, data: dict) -> None:
         done = [g for g in data["gamma"] if g is not None]
-        self.base.query_one("#control-help", Static).update(
+        self.set_banner(
+            "#control-help",
             f"{data['design']} design: gamma {min(done):.2f} to {max(done):.2f} over "
             f"{data['speeds'][0]:g}-{data['speeds'][-1]:g} m/s"
             + (
@@ -125,14 +239,13 @@ class ResultViews:
                 else ""
             )
             if done
-            else f"{data['design']} design: no stabilising controller at any speed"
+            else f"{data['design']} design: no stabilising controller at any speed",
         )
+        # Earlier designs of this session stay on the plot, marked as earlier ones
+        # with what differed: they may have been made with other parameters.
         history = [*self.robust_history, data][-4:]
-        labels = [
-            f"{d['design']}" + (f" {d['flap_count']} flaps" if d["flap_count"] else "")
-            for d in history
-        ]
-        self.redraw("#robust-plot", plots.robustness, history, labels)
+        labels = plots.robust_labels(history)
+        self.redraw("#robust-plot", plots.robustness, history, labels, len(history) - 1)
 
     def show_study(self, data: dict) -> None:
         varied = data["varied"]
@@ -148,14 +261,15 @@ class ResultViews:
                     point.get("status") or "pending",
                 )
             )
-        columns = (*varied, "flutter", "divergence", "target speed", "status")
+        columns = (*varied, *STUDY_COLUMNS)
         table = self.base.query_one("#study-table", DataTable)
         if [str(c.label) for c in table.columns.values()] != list(columns):
             table.clear(columns=True)
         self.fill_table("#study-table", columns, rows)
-        self.base.query_one("#study-banner", Static).update(
+        self.set_banner(
+            "#study-banner",
             f"{data.get('done', 0)} of {data.get('total', len(rows))} points; results file "
-            f"{data.get('results_file', '')}"
+            f"{data.get('results_file', '')}",
         )
         self.redraw("#study-plot", plots.study_targets, data)
 
@@ -174,11 +288,12 @@ class ResultViews:
 
     def show_plant(self, data: dict) -> None:
         unstable = data["unstable"]
-        self.base.query_one("#plant-summary", Static).update(
+        self.set_banner(
+            "#plant-summary",
             f"{data['model']} plant at {data['speed']:g} m/s: order {data['order']}, "
             f"{len(data['inputs'])} inputs ({', '.join(data['inputs'][:4])}"
             f"{', ...' if len(data['inputs']) > 4 else ''}), {len(data['outputs'])} outputs, "
-            + (f"{unstable} unstable pole(s)" if unstable else "stable")
+            + (f"{unstable} unstable pole(s)" if unstable else "stable"),
         )
         self.redraw("#poles-plot", plots.plant_poles, data)
         self.redraw("#response-plot", plots.plant_response, data)
@@ -186,21 +301,36 @@ class ResultViews:
     def redraw(self, widget_id: str, draw, *args) -> None:
         """Draw a figure of the plotting layer into one of the app's plots."""
         plot = self.base.query_one(widget_id, PlotextPlot)
-        plot.plt.clear_figure()
-        draw(plot.plt, *args)
-        plot.refresh()
+        draw_figure(plot, draw, args, color=not getattr(self, "no_color", False))
 
-    def fill_table(self, widget_id: str, columns: tuple[str, ...], rows) -> None:
+    def fill_table(self, widget_id: str, columns: tuple[str, ...], rows) -> int:
+        """Fill a table and keep its selected row; returns that row.
+
+        Rows it cannot take leave it showing the error instead (row 0).
+        """
         table = self.base.query_one(widget_id, DataTable)
-        if not table.columns:
-            table.add_columns(*columns)
-        table.clear()
-        for row in rows:
-            table.add_row(*row)
+        kept = table.cursor_row if table.row_count else 0
+        try:
+            if [str(c.label) for c in table.columns.values()] == ["error"]:
+                table.clear(columns=True)
+            if not table.columns:
+                table.add_columns(*columns)
+            table.clear()
+            for row in rows:
+                table.add_row(*row)
+            kept = max(0, min(kept, table.row_count - 1))
+            if table.row_count:
+                table.move_cursor(row=kept, animate=False)
+            return kept
+        except Exception as exc:  # a row the table cannot take: show why, keep the app
+            table.clear(columns=True)
+            table.add_column("error")
+            table.add_row(f"cannot show this table: {type(exc).__name__}: {one_line(exc)}")
+            return 0
 
     def show_modes(self, data: dict) -> None:
-        self.fill_table("#modes-table", plots.MODE_COLUMNS, plots.mode_rows(data))
-        self.draw_mode(data, 0)
+        row = self.fill_table("#modes-table", plots.MODE_COLUMNS, plots.mode_rows(data))
+        self.draw_mode(data, row)
 
     def draw_mode(self, data: dict, row: int) -> None:
         if data["modes"]:
@@ -210,16 +340,17 @@ class ResultViews:
     def show_stability(self, data: dict) -> None:
         critical = data["critical"]
         words = " | ".join(plots.critical_words(c) for c in critical)
-        self.base.query_one("#summary", Static).update(
+        self.set_banner(
+            "#summary",
             words
             or f"No flutter or divergence between {data['speeds'][0]:g} and "
-            f"{data['speeds'][-1]:g} m/s."
+            f"{data['speeds'][-1]:g} m/s.",
         )
-        self.fill_table("#critical-table", plots.CRITICAL_COLUMNS, plots.critical_rows(data))
+        row = self.fill_table("#critical-table", plots.CRITICAL_COLUMNS, plots.critical_rows(data))
         self.redraw("#locus-plot", plots.root_locus, data)
         self.redraw("#frequency-plot", plots.frequency_vs_speed, data)
         self.redraw("#damping-plot", plots.damping_vs_speed, data)
-        self.draw_crossing(data, 0)
+        self.draw_crossing(data, row)
 
     def draw_crossing(self, data: dict, row: int) -> None:
         if data["critical"]:

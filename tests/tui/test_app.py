@@ -42,7 +42,8 @@ async def settle(app, pilot) -> None:
 async def edit(pilot, app, key: str, text: str) -> ParamField:
     field = app.query_one("#field-" + key.replace(".", "-"), ParamField)
     field.query_one(Input).value = text
-    await pilot.pause()
+    # the views follow once typing pauses (forms.RESULTS_DELAY_S); wait for that
+    await pilot.pause(0.6)
     return field
 
 
@@ -217,12 +218,21 @@ async def test_failed_run_is_shown_and_the_app_stays(session_file):
     app = FlaptuiApp(session_file)
     async with app.run_test(size=SIZE) as pilot:
         await pilot.pause()
-        await edit(pilot, app, "flaps.count", "400")  # valid key, too many for the span
+        # Too many flaps for the span: the form refuses it, nothing starts.
+        field = await edit(pilot, app, "flaps.count", "400")
+        assert field.has_class("-invalid")
         await pilot.press("f7")
         await settle(app, pilot)
-        assert app.is_running
-        assert "failed" in text_of(app, "#status") and "flaps.count" in text_of(app, "#status")
-        assert "plant" not in (app.data.get("results") or {})
+        assert app.job is None and "plant" not in (app.data.get("results") or {})
+        # A job that fails while it runs: said in the status line, the app stays.
+        await edit(pilot, app, "flaps.count", "5")
+        app.base.query_one("#study-vary", Input).value = "no.such.key=1,2"
+        app.base.query_one("#study-workers", Input).value = "1"
+        app.action_run_study()
+        await settle(app, pilot)
+        assert app.is_running and app.job is None
+        assert "failed" in text_of(app, "#status") and "no.such.key" in text_of(app, "#status")
+        assert "study" not in (app.data.get("results") or {})
 
 
 async def test_control_views(long_span_file):

@@ -8,6 +8,7 @@ targets that cannot take a session.
 
 from __future__ import annotations
 
+import copy
 import json
 import os
 import shutil
@@ -15,6 +16,7 @@ import time
 from pathlib import Path
 
 import pytest
+from app_notes import listen
 from textual.widgets import DataTable, Input, Static
 from textual_plotext import PlotextPlot
 
@@ -46,19 +48,6 @@ def second_file(tmp_path) -> Path:
     return target
 
 
-def listen(app) -> list[tuple[str, str]]:
-    """Every notification the app shows, as (text, severity)."""
-    notes: list[tuple[str, str]] = []
-    show = app.notify
-
-    def record(message, **options):
-        notes.append((str(message), options.get("severity", "information")))
-        show(message, **options)
-
-    app.notify = record
-    return notes
-
-
 def strict_json(text: str):
     def refuse(name):
         raise ValueError(f"{name} in JSON")
@@ -88,8 +77,9 @@ def texts_shown(app) -> str:
         parts += [" ".join(map(str, table.get_row_at(i))) for i in range(table.row_count)]
         parts += [str(c.label) for c in table.columns.values()]
     for plot in app.base.query(PlotextPlot):
-        plot.plt.plotsize(100, 30)
-        parts.append(plot.plt.build())
+        figure = copy.deepcopy(plot.plt)  # plotext changes a log-axis figure as it builds it
+        figure.plotsize(100, 30)
+        parts.append(figure.build())
     return "\n".join(parts)
 
 
@@ -391,6 +381,7 @@ async def test_a_study_over_records_asks_resume_overwrite_or_cancel(session_file
 
     monkeypatch.setattr(running_module, "run_job", fake_run_job)
     app = FlaptuiApp(session_file)
+    app.job_backend = "thread"  # the fake engine runs in this process
     async with app.run_test(size=SIZE) as pilot:
         await pilot.pause()
         app.action_run_study()  # no records yet: runs without asking

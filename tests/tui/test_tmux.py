@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import os
 import re
 import shutil
@@ -41,6 +42,43 @@ def test_stability_from_the_command_palette(tmp_path):
         screen = wait_for(name, r"flutter \d+\.\d m/s", 90)
         speed = float(re.search(r"flutter (\d+\.\d) m/s", screen).group(1))
         assert 76 <= speed <= 90
+    finally:
+        subprocess.run(["tmux", "kill-session", "-t", name], check=False)
+
+
+def coarse_session(tmp_path: Path) -> Path:
+    """The Great Belt with a coarse mesh and few speeds: its stability takes seconds."""
+    data = json.loads((ROOT / "sessions" / "great-belt.json").read_text())
+    data["bridge"]["element_length"] = 130.0
+    data["analysis"] = {"aero_modes": 6, "speeds": {"start": 40.0, "stop": 100.0, "step": 4.0}}
+    data["control"] = {"layout_counts": [5, 11]}  # at most the 13 main-span elements
+    path = tmp_path / "coarse.json"
+    path.write_text(json.dumps(data))
+    return path
+
+
+def test_stability_at_80x24_shows_the_x_axis_and_the_footer_save(tmp_path):
+    name = f"flaptui-{uuid.uuid4().hex[:8]}"
+    env = (
+        f"XDG_CONFIG_HOME={tmp_path}/config XDG_CACHE_HOME={tmp_path}/cache "
+        f"OPENBLAS_NUM_THREADS=1 TERM=xterm-256color NO_COLOR=1"
+    )
+    session = coarse_session(tmp_path)
+    command = f"cd {ROOT} && {env} {sys.executable} -m flaptui tui {session}"
+    tmux("new-session", "-d", "-s", name, "-x", "80", "-y", "24", command)
+    try:
+        screen = wait_for(name, r"element_length .* 130", 30)  # the coarse session, open
+        footer = screen.rstrip("\n").splitlines()[-1]
+        assert "Save" in footer and "Help" in footer, footer
+        tmux("send-keys", "-t", name, "F6")
+        screen = wait_for(name, r"stability analysis done", 90)
+        lines = screen.rstrip("\n").splitlines()
+        assert len(lines) == 24
+        # The root locus, whole: its frame's lower edge, tick labels and axis label.
+        assert "real part (1/s)" in screen, screen
+        assert any("└" in line and "┬" in line for line in lines), screen
+        assert "Save" in lines[-1] and "Help" in lines[-1], screen
+        assert re.search(r"flutter \d+\.\d m/s", screen), screen
     finally:
         subprocess.run(["tmux", "kill-session", "-t", name], check=False)
 
