@@ -40,9 +40,7 @@ from textual.worker import get_current_worker
 
 from core.errors import InputError
 from core.jobs import Request, StudyRequest, run_job
-from core.session import (
-    Session,
-)
+from core.session import Session
 from flaptui import plots, worker
 from flaptui.screens import ChoiceScreen, plain
 from flaptui.views import CONTROL_JOBS, JOBS
@@ -456,6 +454,7 @@ class JobRunning:
         if self.stale(message):
             return
         self.job_ended()
+        self.drop_partial(message.job)
         if message.cancelled:
             self.set_status(f"{JOBS[message.job]} cancelled; previous results kept")
             self.notify(f"The {JOBS[message.job]} was cancelled.")

@@ -45,6 +45,10 @@ RUN_KEYS = {
     "simulation": "F10",
 }
 
+#: The jobs whose views show rows as they arrive (`ResultViews.show_partial`).
+PARTIAL_JOBS = ("layout", "study")
+
+
 #: What each text of the result views says before its job has run, and again
 #: after another session is opened (no view keeps the previous session's results).
 EMPTY_TEXT = {
@@ -172,6 +176,8 @@ class ResultViews:
             stored = results.get(job)
             if not isinstance(stored, dict) or "data" not in stored:
                 continue
+            if job == getattr(self, "job", None) and job in PARTIAL_JOBS:
+                continue  # its view shows the running job's rows so far (`show_partial`)
             try:
                 show(stored["data"])
             except Exception as exc:  # a stored result the views cannot read: say so, go on
@@ -216,6 +222,31 @@ class ResultViews:
                 self.show_study(data)
         except Exception as exc:  # a partial result is never worth a crash
             self.view_failed(job, exc)
+
+    def drop_partial(self, job: str) -> None:
+        """A job that showed rows as they arrived ended without a result: show what is stored.
+
+        The layout view goes back to the stored study, or to empty; a study's
+        finished points stay in the table (they are in its results file, and
+        a resume keeps them), and its banner says so.
+        """
+        if job not in PARTIAL_JOBS:
+            return
+        stored = (self.data.get("results") or {}).get(job)
+        if job == "layout" and not (isinstance(stored, dict) and "data" in stored):
+            self.set_banner("#layout-banner", EMPTY_TEXT["#layout-banner"])
+            plot = self.base.query_one("#layout-plot", PlotextPlot)
+            plot.plt.clear_figure()
+            if isinstance(plot, ResultPlot):
+                plot.drawing = None
+            plot.refresh()
+        self.show_results()
+        if job == "study":
+            self.set_banner(
+                "#study-banner",
+                "The study ended without a result; the points shown are kept in its results "
+                "file, and running it again offers to resume.",
+            )
 
     def layout_total(self, data: dict) -> int | str:
         """The flap counts of the running layout study (from the result, else the session)."""

@@ -161,7 +161,7 @@ def execute(
 
 
 def _takes_partial(runner: Callable[..., Any]) -> bool:
-    """Whether `runner` takes ``partial=`` (``core.jobs.run_job`` gains it with issue 12)."""
+    """Whether `runner` takes ``partial=`` (``core.jobs.run_job`` does; a test's fake may not)."""
     try:
         parameters = inspect.signature(runner).parameters.values()
     except (TypeError, ValueError):
@@ -524,10 +524,6 @@ class JobProcess:
         self.ending_at = time.monotonic()
         if process is not None:
             self._signal()
-
-    @property
-    def exitcode(self) -> int | None:
-        return None if self.process is None else self.process.exitcode
 
 
 class JobThread:

@@ -332,6 +332,16 @@ async def test_partial_and_earlier_results_and_scrolling(results):
         assert "1 of 2 flap counts" in text_of(app, "#layout-banner")
         assert "3 flaps" in plot_text(app, "#layout-plot")
         assert "5 flaps" not in plot_text(app, "#layout-plot")
+        # While the layout study runs, a redraw of the stored results leaves its rows;
+        # when it ends without a result, the rows of that run are no longer shown.
+        app.job = "layout"
+        app.show_results()
+        assert "1 of 2 flap counts" in text_of(app, "#layout-banner")
+        app.job = None
+        app.drop_partial("layout")
+        await pilot.pause()
+        assert "No flap-layout study yet" in text_of(app, "#layout-banner")
+        assert "3 flaps" not in plot_text(app, "#layout-plot")
         app.show_partial("study", results["study"])
         await pilot.pause()
         table = app.base.query_one("#study-table", DataTable)
