@@ -169,8 +169,8 @@ class ParamField(Vertical):
     DEFAULT_CSS = """
     ParamField { height: auto; margin: 0 0 0 0; }
     ParamField > Horizontal { height: auto; }
-    ParamField .field-label { width: 2fr; color: $text-muted; }
-    ParamField .field-editor { width: 1fr; }
+    ParamField .field-label { width: 1fr; padding: 0 2 0 0; color: $text-muted; }
+    ParamField .field-editor { width: 24; min-width: 16; }
     ParamField .field-error { color: $error; height: auto; display: none; }
     ParamField.-invalid Input { background: $error 40%; }
     """
