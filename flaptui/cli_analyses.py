@@ -93,24 +93,29 @@ def modes(
 
 
 def show_modes(params: Session, result: Any, plot: bool) -> None:
+    where = f"from {result.source}" if result.source else f"{result.dof} structural DOF"
     table = rich_table(
-        f"{params.name}: natural modes ({result.dof} structural DOF)",
+        f"{params.name}: natural modes ({where})",
         plots.MODE_COLUMNS,
         plots.mode_rows(result.to_dict()),
     )
     out.print(table)
     cable = result.cable
-    out.print(
-        f"cable: H = {cable['horizontal_tension_N']:.4g} N per cable"
-        f"{' (from dead load)' if cable['tension_from_dead_load'] else ''}, "
-        f"stretch {cable['stretch']}, L_E = "
-        + ", ".join(f"{v:.1f}" for v in cable["virtual_lengths_m"])
-        + " m; Rayleigh damping "
-        f"{result.rayleigh['ratio']:.2%} at "
-        + " and ".join(f"{f:.3f}" for f in result.rayleigh["fitted_on_hz"])
-        + " Hz",
-        highlight=False,
-    )
+    if not cable:  # a modal file's modes: no cable, damping per mode
+        for note in result.notes:
+            say(note, console=out)
+    else:
+        out.print(
+            f"cable: H = {cable['horizontal_tension_N']:.4g} N per cable"
+            f"{' (from dead load)' if cable['tension_from_dead_load'] else ''}, "
+            f"stretch {cable['stretch']}, L_E = "
+            + ", ".join(f"{v:.1f}" for v in cable["virtual_lengths_m"])
+            + " m; Rayleigh damping "
+            f"{result.rayleigh['ratio']:.2%} at "
+            + " and ".join(f"{f:.3f}" for f in result.rayleigh["fitted_on_hz"])
+            + " Hz",
+            highlight=False,
+        )
     if plot:
         for kind in ("vertical", "torsional", "lateral"):
             picked = [m.index for m in result.modes if m.kind == kind][:3]

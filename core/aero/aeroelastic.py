@@ -40,7 +40,7 @@ from core.aero.flap_loads import deck_flap_coefficients
 from core.aero.flutter_derivatives import thin_plate
 from core.aero.rational_c import RationalC
 from core.aero.roger import RogerFit, roger_fit
-from core.errors import InputError, NumericalError
+from core.errors import InputError, NumericalError, Problem
 from core.session import Session, resolve_relative
 from core.structure import (
     DOFS_PER_NODE,
@@ -56,6 +56,7 @@ from core.structure import (
     natural_modes,
     rayleigh_damping,
 )
+from core.structure.deck import deck_line, modal_file_path
 
 PAIRS = ("hh", "ha", "ah", "aa")
 
@@ -117,17 +118,25 @@ class SectionProperties:
 
 
 def resolve_section(session: Session, modes: Modes | None = None) -> SectionProperties:
-    """Fill the null `section` values from the bridge (paper Table II, two modes)."""
+    """Fill the null `section` values from the bridge (paper Table II, two modes).
+
+    A modal bridge (``bridge.model = "modal"``) gives its file's half chord,
+    its deck's mass and inertia (`core.structure.deck_line`), its first
+    symmetric vertical and torsional modes and their damping ratios.
+    """
     given = session.section.to_dict() if session.section else {}
     bridge = session.bridge
+    deck = deck_line(session)
     derived = {
-        "half_chord": bridge.girder.half_chord,
-        "mass": bridge.girder.mass + 2 * bridge.cables.mass,
-        "inertia": bridge.girder.mass_inertia,
+        "half_chord": deck.half_chord,
+        "mass": deck.mass,
+        "inertia": deck.inertia,
         "zeta_heave": bridge.damping_ratio,
         "zeta_pitch": bridge.damping_ratio,
     }
-    if given.get("f_heave") is None or given.get("f_pitch") is None:
+    if bridge.model == "modal":
+        derived |= _modal_section_modes(deck.modal, bridge.damping_ratio)
+    elif given.get("f_heave") is None or given.get("f_pitch") is None:
         if modes is None:
             derived["f_heave"], derived["f_pitch"] = _section_frequencies(bridge)
         else:
@@ -137,6 +146,29 @@ def resolve_section(session: Session, modes: Modes | None = None) -> SectionProp
     for key in ("half_chord", "mass", "inertia", "f_heave", "f_pitch", "zeta_heave", "zeta_pitch"):
         values[key] = given[key] if given.get(key) is not None else derived[key]
     return SectionProperties(**values, derived=tuple(k for k in values if given.get(k) is None))
+
+
+def _modal_section_modes(model, damping_ratio: float) -> dict[str, float]:
+    """Frequencies and damping of a modal file's first symmetric vertical and torsional
+    modes (the first of the kind when the file states no symmetry)."""
+    out = {}
+    for kind, f_key, z_key in (
+        ("vertical", "f_heave", "zeta_heave"),
+        ("torsional", "f_pitch", "zeta_pitch"),
+    ):
+        modes = sorted((m for m in model.modes if m.kind == kind), key=lambda m: m.frequency_hz)
+        symmetric = [m for m in modes if m.symmetry in ("symmetric", None)]
+        if not symmetric:
+            raise InputError(
+                Problem(
+                    f"section.{f_key}",
+                    f"the modal file has no {kind} mode to derive it from: give it",
+                )
+            )
+        mode = symmetric[0]
+        out[f_key] = float(mode.frequency_hz)
+        out[z_key] = float(mode.damping_ratio if mode.damping_ratio is not None else damping_ratio)
+    return out
 
 
 @functools.lru_cache(maxsize=8)
@@ -217,13 +249,41 @@ def modal_basis(session: Session, modes_per_kind: int) -> Basis:
     """The lowest vertical and torsional modes as generalised coordinates.
 
     Structural damping is Rayleigh's, fitted on the first vertical and first
-    torsional modes (paper section 3.3), hence diagonal in the modes.
+    torsional modes (paper section 3.3), hence diagonal in the modes.  A modal
+    bridge (``bridge.model = "modal"``) takes its file's deck modes, the
+    lowest `modes_per_kind` of each kind, with their own damping ratios
+    (`core.aero.modal_basis_file.basis_from_modal`).
 
     The basis depends on the bridge alone; the last few are kept
-    (`_cached_modal_basis`), their arrays read-only, because a design at
-    each wind speed asks for the same one several times.
+    (`_cached_modal_basis`, a file's by its resolved path and content), their
+    arrays read-only, because a design at each wind speed asks for the same
+    one several times.
     """
+    if session.bridge.model == "modal":
+        deck = deck_line(session)
+        return _cached_file_basis(
+            str(modal_file_path(session).resolve()),
+            deck.digest,
+            modes_per_kind,
+            session.bridge.damping_ratio,
+            deck.mass,
+            deck.inertia,
+        )
     return _cached_modal_basis(session.bridge, modes_per_kind)
+
+
+@functools.lru_cache(maxsize=4)
+def _cached_file_basis(
+    path: str, digest: str, modes_per_kind: int, damping_ratio: float, mass, inertia
+) -> Basis:
+    # Imported here: the file's basis module builds on this one's `Basis`.
+    from core.aero.modal_basis_file import basis_from_modal
+    from core.structure.deck import read_cached
+
+    basis = basis_from_modal(
+        read_cached(path, digest), damping_ratio, modes_per_kind, mass, inertia
+    )
+    return _freeze(basis)
 
 
 def _read_only(array):
@@ -234,7 +294,10 @@ def _read_only(array):
 
 @functools.lru_cache(maxsize=4)
 def _cached_modal_basis(bridge, modes_per_kind: int) -> Basis:
-    basis = _modal_basis(bridge, modes_per_kind)
+    return _freeze(_modal_basis(bridge, modes_per_kind))
+
+
+def _freeze(basis: Basis) -> Basis:
     for array in (basis.M, basis.C, basis.K, basis.shapes, *basis.gram.values()):
         _read_only(array)
     return basis
@@ -265,7 +328,15 @@ def _modal_basis(bridge, modes_per_kind: int) -> Basis:
 
 
 def full_basis(session: Session) -> Basis:
-    """Every vertical and torsional DOF: the paper's full-order model."""
+    """Every vertical and torsional DOF: the paper's full-order model (built-in FE only)."""
+    if session.bridge.model == "modal":
+        raise InputError(
+            Problem(
+                "analysis.model",
+                "the full-order model needs the built-in finite-element model: a modal bridge "
+                '(bridge.model "modal") has its modes only; use analysis.model "modal"',
+            )
+        )
     model = assemble(session.bridge)
     dofs = bridge_dofs(model)
     modes = natural_modes(model, 2)
@@ -354,7 +425,7 @@ class FlutterDerivativeLoads:
 def aero_model(session: Session, theory: str | None = None, half_chord: float | None = None):
     """The aerodynamic model a session asks for."""
     theory = theory or session.aero.theory
-    b = half_chord or session.bridge.girder.half_chord
+    b = half_chord or deck_line(session).half_chord
     if theory == "thin-aerofoil":
         return ThinAerofoil(
             b, session.aero.rho, approximation(session.aero.circulation, session.aero.fit_order)

@@ -66,6 +66,7 @@ from core.progress import Phases, Progress, check_cancel
 from core.session import Session, check_key
 from core.simulation import FLAP_LIMIT_DEG
 from core.simulation.deck import ModalDeck
+from core.structure import deck_line
 from core.wind import davenport_peak_factor, spectral_moments
 
 #: Points packed around each pole of the grid (`frequency_grid`).
@@ -149,7 +150,7 @@ class BuffetingModel:
             self.derived = props.derived
         else:
             self.basis = modal_basis(session, session.analysis.aero_modes)
-            self.half_chord = session.bridge.girder.half_chord
+            self.half_chord = deck_line(session).half_chord
             self.load_map = bridge_load_map(self.basis)
             deck = ModalDeck.of(self.basis)
             a, b = deck.main

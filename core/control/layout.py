@@ -20,7 +20,7 @@ from core.errors import InputError, Problem
 from core.progress import Phases, Progress
 from core.progress import check_cancel as _check_cancel
 from core.session import Session, check_key
-from core.structure import build_mesh
+from core.structure import deck_line
 
 
 @dataclass(frozen=True)
@@ -270,7 +270,7 @@ def layout_study(
 
 
 def _main_elements(session: Session) -> int:
-    return len(build_mesh(session.bridge).main_elements())
+    return len(deck_line(session).mesh.main_elements())
 
 
 __all__ = ["LayoutResult", "LayoutRow", "layout_study", "limit_speed"]

@@ -47,9 +47,10 @@ def modes(
     result = run_modes(s, s.analysis.mode_count, progress=progress, cancel=cancel)
     target = resolved.options["export"]
     if target is not None:
-        from core.structure.modal_file import modal_model, write_modal_file
+        from core.structure.deck import exported_model
+        from core.structure.modal_file import write_modal_file
 
-        write_modal_file(modal_model(s), target)
+        write_modal_file(exported_model(s), target)
     return result
 
 

@@ -32,6 +32,8 @@ from core.plant.elements import ElementMap, FlappedElement, flapped_elements
 from core.plant.equations import PlantEquations, lag_filter, proper_form
 from core.plant.statespace import Plant
 from core.session import Flaps, Session, check_field, key_spec
+from core.session.consistency import flap_width_problems
+from core.structure import deck_line
 
 #: The plant models: the bridge's modal model and the 2-DOF section.
 MODELS = ("fe", "section")
@@ -144,7 +146,11 @@ def plant_equations(
 
     chosen, mesh, notes = flapped_elements(session, flaps)
     basis = modal_basis(session, session.analysis.aero_modes)
-    deck_b = session.bridge.girder.half_chord
+    deck_b = deck_line(session).half_chord
+    if session.bridge.model == "modal":  # the session's checks cannot see the file's chord
+        wide = flap_width_problems([("the modal file's half_chord", deck_b)], session.flaps)
+        if wide:
+            raise InputError(wide)
     geometry = _flap_geometry(deck_b, spec)
     aero = aero_model(session, "thin-aerofoil")
     assert isinstance(aero, ThinAerofoil)

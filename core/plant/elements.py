@@ -27,7 +27,7 @@ from core.structure import (
     RV,
     T,
     V,
-    build_mesh,
+    deck_line,
     hermite_integral,
     hermite_linear_mass,
     hermite_mass,
@@ -69,7 +69,8 @@ def flapped_elements(session: Session, flaps: Flaps | int | Sequence[int] | None
     on the right and the window's centre is half an element left of
     mid-span.  An explicit sequence of element indices is used as given.
     """
-    mesh = build_mesh(session.bridge)
+    deck = deck_line(session)
+    mesh = deck.mesh
     main = mesh.main_elements()
     notes: list[str] = []
     integer = isinstance(flaps, numbers.Integral) and not isinstance(flaps, bool)
@@ -96,7 +97,18 @@ def flapped_elements(session: Session, flaps: Flaps | int | Sequence[int] | None
         count, key = spec.count, "flaps.count"
     # The session's own check (validate) with the same count and message; here
     # it also covers a count given explicitly.
-    too_many = flap_count_problem(key, count, session.bridge.spans, session.bridge.element_length)
+    if deck.kind == "modal":
+        too_many = None
+        if count > len(main):
+            too_many = Problem(
+                key,
+                f"must be <= {len(main)}, the elements of the main span in the modal file "
+                f"({session.bridge.modal_file}), got {count}",
+            )
+    else:
+        too_many = flap_count_problem(
+            key, count, session.bridge.spans, session.bridge.element_length
+        )
     if too_many is not None:
         raise InputError(too_many)
     start = (len(main) - count) // 2

@@ -18,10 +18,13 @@ current.  So keys a job reads on only one of its paths are declared
 ``tests/core/test_dependencies.py`` perturbs every key a job does not
 declare and checks that its result does not change.
 
-What the fingerprint cannot see: the content of files a key names
-(``aero.derivatives_table``), and options of a request that are not
-session keys (the study's variations): a result computed with other ones
-still looks current.  This was so before the fingerprints were per job.
+The content of the files a key names (``aero.derivatives_table``, and the
+modal file of ``bridge.modal_file`` with its shapes CSV) is part of the
+fingerprint: a result computed from another version of the file, or from
+another bridge's file at the same path, is out of date.  What the
+fingerprint cannot see: options of a request that are not session keys
+(the study's variations): a result computed with other ones still looks
+current.
 
 Records written before the fingerprints were per job hold the fingerprint of
 every parameter (`core.session.fingerprint`).  Such a record is current while
@@ -36,7 +39,9 @@ import hashlib
 import json
 from typing import Any
 
-from core.session import Session, field_specs, fingerprint, get_path
+from core.session import Session, field_specs, fingerprint, get_path, resolve_relative
+from core.structure import modal_file_digest
+from core.structure.deck import file_digest
 
 #: Keys the control plant reads (`core.plant.build_plant`, the bridge and the
 #: section plants): the structure, the flaps, the thin-aerofoil loads (the
@@ -177,9 +182,22 @@ def result_fingerprint(kind: str, session: Session) -> str:
     A kind with no entry in `DEPENDENCIES` depends on every parameter.
     """
     data = session.to_dict()
-    values: dict[str, Any] = {key: get_path(data, key) for key in dependency_keys(kind)}
+    keys = dependency_keys(kind)
+    values: dict[str, Any] = {key: get_path(data, key) for key in keys}
+    values |= _file_contents(session, keys)
     canonical = json.dumps(values, sort_keys=True, separators=(",", ":"))
     return hashlib.sha256(canonical.encode()).hexdigest()[:16]
+
+
+def _file_contents(session: Session, keys: list[str]) -> dict[str, str]:
+    """Content hashes of the files the session's `keys` name (absent when none is named)."""
+    out = {}
+    table = session.aero.derivatives_table
+    if "aero.derivatives_table" in keys and table:
+        out["aero.derivatives_table#content"] = file_digest([resolve_relative(session, table)])
+    if "bridge.modal_file" in keys and session.bridge.model == "modal":
+        out["bridge.modal_file#content"] = modal_file_digest(session)
+    return out
 
 
 def result_is_current(kind: str, record: Any, session: Session) -> bool:

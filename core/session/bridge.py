@@ -4,6 +4,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 from typing import ClassVar
 
@@ -124,22 +125,69 @@ class Supports(Params):
     tower_lateral: bool = param(True, kind="bool", doc="lateral bearing at the towers")
 
 
+#: The `Bridge` keys of the built-in finite-element model: required when
+#: ``bridge.model`` is ``"fe"``, not used (and may be left out) when it is ``"modal"``.
+FE_KEYS = ("spans", "sag", "element_length", "girder", "cables")
+
+_NOT_MODAL = 'not used when bridge.model is "modal" (required when it is "fe")'
+
+
 @dataclass(frozen=True, kw_only=True)
 class Bridge(Params):
-    """Geometry, supports and damping of the bridge."""
+    """Geometry, supports and damping of the bridge, or the modal file that replaces them.
+
+    With ``model = "fe"`` (the default) the bridge is the built-in
+    Abdel-Ghaffar finite-element model of the keys below.  With
+    ``model = "modal"`` it is the deck-line modal model of ``modal_file``
+    (``docs/modal-format.md``), computed by another program: the FE keys
+    (`FE_KEYS`) and ``supports`` do not apply, and ``damping_ratio`` is the
+    ratio of the modes the file gives none.
+    """
 
     path: ClassVar[str] = "bridge"
 
-    spans: tuple[float, ...] = param(
+    model: str = param(
+        "fe",
+        kind="choice",
+        choices=("fe", "modal"),
+        doc=(
+            "the structural model: the built-in finite-element model (fe) or the "
+            "modes of another program in bridge.modal_file (modal)"
+        ),
+    )
+    modal_file: str | None = param(
+        None,
+        kind="str",
+        doc=(
+            "the deck-line modal model (flaptui-modal JSON, docs/modal-format.md), "
+            "relative to the session file"
+        ),
+        nullable=True,
+        null_means='none (required when bridge.model is "modal")',
+    )
+    spans: tuple[float, ...] | None = param(
+        None,
         kind="floats",
         unit="m",
         doc="span lengths: side, main, side (or a single span)",
         gt=0,
         le=1e5,
         lengths=(1, 3),
+        nullable=True,
+        null_means=_NOT_MODAL,
     )
-    sag: float = param(kind="float", unit="m", doc="cable sag of the main span", gt=0, le=1e4)
-    element_length: float = param(
+    sag: float | None = param(
+        None,
+        kind="float",
+        unit="m",
+        doc="cable sag of the main span",
+        gt=0,
+        le=1e4,
+        nullable=True,
+        null_means=_NOT_MODAL,
+    )
+    element_length: float | None = param(
+        None,
         kind="float",
         unit="m",
         doc=(
@@ -148,14 +196,19 @@ class Bridge(Params):
         ),
         gt=0,
         le=1e4,
+        nullable=True,
+        null_means=_NOT_MODAL,
     )
-    girder: Girder = block(Girder)
-    cables: Cables = block(Cables)
+    girder: Girder | None = block(Girder, optional=True)
+    cables: Cables | None = block(Cables, optional=True)
     supports: Supports = block(Supports)
     damping_ratio: float = param(
         0.01,
         kind="float",
-        doc="Rayleigh damping ratio on the first vertical and first torsional modes",
+        doc=(
+            "Rayleigh damping ratio on the first vertical and first torsional modes "
+            "(modal model: the ratio of every mode the file gives none)"
+        ),
         ge=0,
         lt=1,
     )
@@ -164,7 +217,42 @@ class Bridge(Params):
     def main_span(self) -> float:
         return self.spans[main_span_index(self.spans)]
 
+    @classmethod
+    def schema_conditions(cls) -> dict:
+        """The keys each ``model`` requires, for the JSON Schema (`core.session.schema`)."""
+        return {
+            "if": {"properties": {"model": {"const": "modal"}}, "required": ["model"]},
+            "then": {
+                "required": ["modal_file"],
+                "properties": {"modal_file": {"type": "string"}},
+            },
+            "else": {
+                "required": list(FE_KEYS),
+                "properties": {key: {"not": {"type": "null"}} for key in FE_KEYS},
+            },
+        }
+
     def cross_checks(self) -> list[Problem]:
+        if self.model == "modal":
+            if self.modal_file is None or not self.modal_file.strip():
+                return [
+                    Problem(
+                        "bridge.modal_file",
+                        'missing (required when bridge.model is "modal": the path of a '
+                        "flaptui-modal file, relative to the session)",
+                    )
+                ]
+            return []
+        missing = [
+            Problem(
+                f"bridge.{key}",
+                f'missing (required when bridge.model is "fe": {_required_text(key)})',
+            )
+            for key in FE_KEYS
+            if getattr(self, key) is None
+        ]
+        if missing:
+            return missing
         problems = []
         if self.sag >= self.main_span:
             problems.append(
@@ -197,6 +285,16 @@ class Bridge(Params):
                 )
             )
         return problems
+
+
+def _required_text(key: str) -> str:
+    """What an FE key holds, for the message that says it is missing."""
+    f = next(f for f in dataclasses.fields(Bridge) if f.name == key)
+    spec = f.metadata.get("spec")
+    if spec is None:
+        return "object"
+    text = spec.range_text().removesuffix(" or null")
+    return f"{text}, {spec.unit}" if spec.unit else text
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -281,6 +379,7 @@ class Section(Params):
 
 
 __all__ = [
+    "FE_KEYS",
     "GRAVITY",
     "Bridge",
     "Cables",

@@ -28,8 +28,13 @@ def flap_problems(
     """The flaps against the deck: widths against each half chord, count against the mesh.
 
     The blocks of one session: `section` may be None (derived from the bridge).
+    A modal bridge (``bridge.model = "modal"``) has its mesh and half chord in
+    its file, which a session check does not read: the plant checks the count
+    and the widths against them when it is built (`core.plant.elements`).
     """
     problems = _width_problems(bridge, section, flaps)
+    if bridge.model == "modal":
+        return problems
     if flaps.coverage is None:  # a coverage is a fraction of the main span: it always fits
         problem = flap_count_problem(
             "flaps.count", flaps.count, bridge.spans, bridge.element_length
@@ -55,10 +60,20 @@ def _width_problems(bridge: Bridge, section: Section | None, flaps: Flaps) -> li
     move the hinges outwards, and only a flap wider than the other by more
     than ``2 b`` puts its hinge past mid-chord.
     """
-    lead, trail = flaps.lead_width, flaps.trail_width
-    chords = [("bridge.girder.half_chord", bridge.girder.half_chord)]
+    chords = []
+    if bridge.girder is not None:
+        chords.append(("bridge.girder.half_chord", bridge.girder.half_chord))
     if section is not None and section.half_chord is not None:
         chords.append(("section.half_chord", section.half_chord))
+    return flap_width_problems(chords, flaps)
+
+
+def flap_width_problems(chords: list[tuple[str, float]], flaps: Flaps) -> list[Problem]:
+    """`_width_problems` for the half chords ``[(what, b), ...]`` given (m).
+
+    Also the plant's check of a modal bridge's half chord (from its file).
+    """
+    lead, trail = flaps.lead_width, flaps.trail_width
     for key, b in chords:
         if flaps.integral and lead + trail >= 2 * b:
             return [
@@ -90,4 +105,4 @@ def _width_problems(bridge: Bridge, section: Section | None, flaps: Flaps) -> li
     return []
 
 
-__all__ = ["flap_problems"]
+__all__ = ["flap_problems", "flap_width_problems"]

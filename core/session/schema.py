@@ -75,6 +75,9 @@ def _block_schema(cls: type[Params]) -> dict[str, Any]:
     }
     if required:
         schema["required"] = required
+    conditions = getattr(cls, "schema_conditions", None)
+    if conditions is not None:  # keys required by the value of another (bridge.model)
+        schema |= conditions()
     return schema
 
 

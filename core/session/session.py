@@ -38,7 +38,7 @@ class Session(Params):
     format: str = param(kind="choice", choices=(FORMAT_NAME,), doc="file format")
     version: int = param(kind="int", doc="format version", ge=1, le=FORMAT_VERSION)
     name: str = param(kind="str", doc="session name")
-    bridge: Bridge = block(Bridge)
+    bridge: Bridge = block(Bridge, required=True)
     section: Section | None = block(Section, optional=True)
     aero: Aero = block(Aero)
     flaps: Flaps = block(Flaps)

@@ -254,11 +254,15 @@ def _has_default(f: dataclasses.Field) -> bool:
     return f.default is not MISSING or f.default_factory is not MISSING
 
 
-def block(cls: type, *, optional: bool = False) -> Any:
-    """A nested parameter block; required unless it has all defaults."""
+def block(cls: type, *, optional: bool = False, required: bool = False) -> Any:
+    """A nested parameter block; required unless it has all defaults.
+
+    ``required`` keeps a block whose fields all have defaults required (the
+    bridge: its defaults alone are no bridge, `Bridge.cross_checks`).
+    """
     if optional:
         return field(default=None, metadata={"block": cls, "optional": True})
-    if all(_has_default(f) for f in dataclasses.fields(cls)):
+    if not required and all(_has_default(f) for f in dataclasses.fields(cls)):
         return field(default_factory=cls, metadata={"block": cls})
     return field(metadata={"block": cls})
 

@@ -58,6 +58,7 @@ from core.aero import bridge_load_map, gust_load_matrix, subdivided
 from core.errors import InputError, NumericalError, Problem
 from core.progress import check_cancel
 from core.session import Session
+from core.structure import deck_line
 from core.wind import WindLoads, wind_loads
 
 #: Output steps per block of `forced_march` (measured optimum 16-32 for the
@@ -137,7 +138,7 @@ def force_history(
         A record too large for the field generator (keyed ``simulation.duration``).
     """
     wind = session.wind
-    width = 2.0 * session.bridge.girder.half_chord
+    width = 2.0 * deck_line(session).half_chord
     # the field at LOAD_POINTS points per element: the loads then carry the
     # spanwise coherence within each element, as the frequency domain's
     # continuous integral does (nodes alone overstate it once c f h / U ~ 1)

@@ -33,6 +33,7 @@ from core.progress import Phases, Progress, check_cancel
 from core.session import Session
 from core.stability.pk import pk_flutter, static_divergence
 from core.stability.tracking import REAL_TOL, dominant_mode, nearest_branch, sweep
+from core.structure import deck_line
 
 #: Measured CPU cost (s) of the steps of a stability analysis, one BLAS thread,
 #: Great Belt session: one speed of the sweep (eigenvalues and tracking: 13 ms
@@ -168,7 +169,14 @@ def run_stability(
     else:
         basis = modal_basis(session, session.analysis.aero_modes)
         omega = basis.extra["omega"]
-        half_chord = session.bridge.girder.half_chord
+        half_chord = deck_line(session).half_chord
+    notes = list(basis.extra.get("notes", ()))
+    from_file = session.bridge.model == "modal"
+    if from_file and model != "section":
+        notes.append(
+            f"modes from the modal file {session.bridge.modal_file} ({basis.size} deck modes); "
+            "the modal truncation is not checked: the file has no full-order model"
+        )
     check_cancel(cancel)
 
     def state(U: float) -> np.ndarray:
@@ -214,7 +222,7 @@ def run_stability(
             pk_speed = min(divergence_pk, key=lambda u: abs(u - crossing.speed))
             pk_freq = 0.0
         truncation = None
-        if cross_check and basis.kind == "modal":
+        if cross_check and basis.kind == "modal" and not from_file:
             check_cancel(cancel)
             truncation = truncation_check(session, basis, aero, crossing, state)
         critical.append(
@@ -260,6 +268,7 @@ def run_stability(
             "max_real_part_of_real_eigenvalues": lag_max,
         },
         section=section_info,
+        notes=notes,
     )
 
 

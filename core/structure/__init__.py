@@ -14,6 +14,10 @@ Modules:
   (`rayleigh_damping`);
 * `analysis` -- the modal analysis the faces show (`run_modes` ->
   `ModesResult`);
+* `deck` -- the deck line every analysis loads, of either structural model
+  (``bridge.model``): mesh, half chord, mass and inertia (`deck_line`); a
+  modal file read once per content (`session_modal_model`) and its deck as
+  a `StructuralModel` (`deck_structure`);
 * `modal_file` -- the deck-line modal-model file (``docs/modal-format.md``): the
   built-in model's modes in it (`modal_model`), reading and checking one
   (`read_modal_file`), writing one atomically, its JSON Schema.
@@ -37,11 +41,19 @@ from core.structure.assembly import (
     linear_mass,
     linear_shapes,
 )
+from core.structure.deck import (
+    DeckLine,
+    deck_line,
+    deck_structure,
+    modal_file_digest,
+    session_modal_model,
+)
 from core.structure.modes import Modes, natural_modes, rayleigh_damping
 
 __all__ = [
     "DOFS_PER_NODE",
     "RV",
+    "DeckLine",
     "Modes",
     "ModesResult",
     "StructuralModel",
@@ -49,13 +61,17 @@ __all__ = [
     "V",
     "assemble",
     "build_mesh",
+    "deck_line",
+    "deck_structure",
     "hermite_integral",
     "hermite_linear_mass",
     "hermite_mass",
     "hermite_shapes",
     "linear_mass",
     "linear_shapes",
+    "modal_file_digest",
     "natural_modes",
     "rayleigh_damping",
     "run_modes",
+    "session_modal_model",
 ]

@@ -12,6 +12,7 @@ import numpy as np
 from core.progress import Phases, Progress, check_cancel
 from core.session import Session
 from core.structure.assembly import assemble
+from core.structure.deck import modal_mesh, session_modal_model
 from core.structure.modes import (
     block_cost,
     displacement_field,
@@ -56,6 +57,8 @@ class ModesResult:
     cable: dict[str, Any]
     elements: int = 0
     notes: list[str] = field(default_factory=list)
+    #: Where the modes come from: ``""`` for the built-in model, else the modal file.
+    source: str = ""
 
     def to_dict(self) -> dict[str, Any]:
         return {
@@ -67,6 +70,7 @@ class ModesResult:
             "rayleigh": self.rayleigh,
             "cable": self.cable,
             "notes": self.notes,
+            "source": self.source,
         }
 
 
@@ -95,6 +99,8 @@ def run_modes(
     """
     count = count or session.analysis.mode_count
     check_cancel(cancel)
+    if session.bridge.model == "modal":
+        return _file_modes(session, count)
     clock = time.process_time()
     model = assemble(session.bridge)
     assembly_s = time.process_time() - clock
@@ -156,3 +162,68 @@ def run_modes(
         cable=cable_info,
         elements=model.mesh.n_elements,
     )
+
+
+def _file_modes(session: Session, count: int) -> ModesResult:
+    """The modes of a modal bridge's file (`core.structure.deck`), as `run_modes` shows them.
+
+    The lowest `count` of each kind; each mode's ``shape`` is its own
+    component (vertical, torsion or lateral; a coupled mode's larger of the
+    heave over the half chord and the twist), scaled to a largest magnitude of
+    1.  There is no cable or Rayleigh damping to report: the damping is the
+    file's per mode, else ``bridge.damping_ratio``.
+    """
+    model = session_modal_model(session)
+    taken: dict[str, int] = {}
+    infos = []
+    for mode in sorted(model.modes, key=lambda m: m.frequency_hz):
+        if taken.get(mode.kind, 0) >= count:
+            continue
+        taken[mode.kind] = taken.get(mode.kind, 0) + 1
+        shape = _own_component(mode, model.half_chord)
+        peak = np.max(np.abs(shape))
+        shape = shape / (peak if peak > 0 else 1.0)
+        if shape[np.argmax(np.abs(shape))] < 0:
+            shape = -shape
+        infos.append(
+            ModeInfo(
+                index=len(infos) + 1,
+                frequency_hz=float(mode.frequency_hz),
+                period_s=float(1.0 / mode.frequency_hz),
+                kind=mode.kind,
+                symmetry=mode.symmetry or "not stated",
+                label=mode.label,
+                shape=[round(float(v), 6) for v in shape],
+            )
+        )
+    given = [m.damping_ratio for m in model.modes if m.damping_ratio is not None]
+    damping = (
+        "damping ratios from the file"
+        if len(given) == len(model.modes)
+        else f"damping ratio {session.bridge.damping_ratio:.2%} where the file gives none"
+    )
+    mesh = modal_mesh(model)
+    return ModesResult(
+        dof=0,
+        modes=infos,
+        nodes_x=[float(x) for x in mesh.x],
+        span_bounds=mesh.span_bounds,
+        rayleigh={},
+        cable={},
+        elements=mesh.n_elements,
+        notes=[*model.warnings, damping],
+        source=f"{session.bridge.modal_file}" + (f" ({model.source})" if model.source else ""),
+    )
+
+
+def _own_component(mode, half_chord: float) -> np.ndarray:
+    if mode.kind == "vertical":
+        return np.asarray(mode.vertical, dtype=float)
+    if mode.kind == "torsional":
+        return np.asarray(mode.torsion, dtype=float)
+    if mode.kind == "lateral":
+        lateral = mode.lateral if mode.lateral is not None else np.zeros_like(mode.vertical)
+        return np.asarray(lateral, dtype=float)
+    heave = np.asarray(mode.vertical, dtype=float) / half_chord
+    twist = np.asarray(mode.torsion, dtype=float)
+    return heave if np.max(np.abs(heave)) >= np.max(np.abs(twist)) else twist

@@ -118,6 +118,8 @@ class ModalModel:
     inertia_per_length: float | None = None
     source: str = ""
     warnings: tuple[str, ...] = field(default_factory=tuple)
+    #: The files it was read from (the JSON, and the CSV of ``shapes_file``), if any.
+    files: tuple[str, ...] = field(default_factory=tuple)
 
     def to_dict(self) -> dict[str, Any]:
         """The file's JSON form (shapes inline)."""
@@ -307,7 +309,8 @@ def read_modal_file(path: str | os.PathLike[str]) -> ModalModel:
         raise InputError(Problem("modal_file", f"cannot be read: {exc}")) from None
     except (ValueError, RecursionError) as exc:
         raise InputError(Problem("modal_file", f"is not valid JSON: {exc}")) from None
-    return parse_modal(data, folder=path.parent)
+    model = parse_modal(data, folder=path.parent)
+    return ModalModel(**{**model.__dict__, "files": (str(path), *model.files)})
 
 
 def parse_modal(data: Any, folder: str | os.PathLike[str] | None = None) -> ModalModel:
@@ -336,12 +339,14 @@ def parse_modal(data: Any, folder: str | os.PathLike[str] | None = None) -> Moda
     if normalisation not in ("mass", "given"):
         p.add("normalisation", f'must be "mass" or "given", got {normalisation!r}')
     csv_shapes: dict[str, dict[str, list[float]]] = {}
+    csv_path = None
     if data.get("shapes_file") is not None:
         name = data["shapes_file"]
         if not isinstance(name, str) or not name:
             p.add("shapes_file", "must be a file name (relative to the modal file)")
         else:
-            csv_shapes = _shapes_from_csv(Path(folder or ".") / name, p)
+            csv_path = Path(folder or ".") / name
+            csv_shapes = _shapes_from_csv(csv_path, p)
     modes = _modes(data.get("modes"), x, normalisation, csv_shapes, p)
     if p.items:
         raise InputError(p.items)
@@ -357,7 +362,8 @@ def parse_modal(data: Any, folder: str | os.PathLike[str] | None = None) -> Moda
         source=str(data.get("source") or ""),
     )
     warnings = orthogonality_warnings(model)
-    return ModalModel(**{**model.__dict__, "warnings": tuple(warnings)})
+    files = () if csv_path is None else (str(csv_path),)
+    return ModalModel(**{**model.__dict__, "warnings": tuple(warnings), "files": files})
 
 
 def _integer(value: Any) -> bool:

@@ -114,6 +114,8 @@ def perturbed(session: Session, key: str) -> Session:
     """`session` with `key` changed to another valid value (`InputError` when none is)."""
     if key in COMPENSATOR:
         return with_values(session, COMPENSATOR)
+    if key == "bridge.model":  # a modal bridge needs its file (not read by a fingerprint)
+        return with_values(session, {"bridge.model": "modal", "bridge.modal_file": "m.json"})
     if key == "actuator.damping":  # a damping needs a servo bandwidth
         return with_values(session, {"actuator.bandwidth_hz": 2.0, "actuator.damping": 0.7})
     current = get_path(session.to_dict(), key)

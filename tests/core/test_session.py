@@ -190,8 +190,10 @@ def test_direct_construction_validates():
 
 def test_schema_and_reference_cover_every_key():
     schema = json_schema()
-    assert schema["properties"]["bridge"]["required"]
-    cables = schema["properties"]["bridge"]["properties"]["cables"]["properties"]
+    assert "bridge" in schema["required"]
+    assert "spans" in schema["properties"]["bridge"]["else"]["required"]
+    assert schema["properties"]["bridge"]["then"]["required"] == ["modal_file"]
+    cables = schema["properties"]["bridge"]["properties"]["cables"]["anyOf"][0]["properties"]
     assert cables["area"]["exclusiveMinimum"] == 0
     table = reference_markdown()
     for key in field_specs(Session):
