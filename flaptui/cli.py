@@ -575,6 +575,81 @@ def schema(
     print_json(json_schema())
 
 
+@app.command("import-modes")
+def import_modes_command(
+    modal_file: Annotated[
+        str, typer.Argument(help="A flaptui-modal JSON file (docs/modal-format.md).")
+    ],
+    session: Annotated[str, typer.Option("--session", help="The session file to create.")],
+    name: Annotated[
+        str | None, typer.Option(help="The session's name (default: the file's).")
+    ] = None,
+    mass: Annotated[
+        float | None,
+        typer.Option(help="Deck mass per length, kg/m (section.mass), if the file gives none."),
+    ] = None,
+    inertia: Annotated[
+        float | None,
+        typer.Option(
+            help="Deck mass moment of inertia per length, kg m^2/m (section.inertia), "
+            "if the file gives none."
+        ),
+    ] = None,
+    damping: Annotated[
+        float | None,
+        typer.Option(
+            help="Damping ratio of the modes the file gives none (bridge.damping_ratio)."
+        ),
+    ] = None,
+    force: Annotated[
+        bool, typer.Option("--force", help="Replace an existing session file.")
+    ] = False,
+    json_out: Annotated[bool, typer.Option("--json", help="Print the result as JSON.")] = False,
+) -> None:
+    """Check a modal file from another FE program and create a session around it."""
+    from core.jobs import import_modes
+
+    result = guarded(
+        lambda: import_modes(
+            modal_file,
+            session,
+            name=name,
+            mass=mass,
+            inertia=inertia,
+            damping_ratio=damping,
+            overwrite=force,
+        )
+    )
+    for text in result["warnings"]:
+        warn(text)
+    if json_out:
+        print_json(result)
+        return
+    deck = result["deck"]
+    say(
+        f"{modal_file}: {len(result['modes'])} modes on {deck['nodes']} nodes, "
+        f"{len(deck['span_bounds'])} spans, b = {deck['half_chord']:g} m, "
+        f"m = {deck['mass_per_length']:g} kg/m, I = {deck['inertia_per_length']:g} kg m^2/m"
+    )
+    rows = [
+        [
+            m["label"],
+            m["kind"],
+            m["symmetry"] or "",
+            f"{m['frequency_hz']:.4f}",
+            f"{m['damping_ratio']:.2%}",
+            "yes" if m["used"] else "no",
+        ]
+        for m in result["modes"]
+    ]
+    out.print(
+        rich_table("modes", ("mode", "kind", "symmetry", "f (Hz)", "damping", "deck load"), rows)
+    )
+    for note in result["notes"]:
+        say(note)
+    say(f"wrote {result['session']} (bridge.modal_file = {result['modal_file']})")
+
+
 def main() -> None:
     app()
 

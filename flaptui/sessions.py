@@ -168,10 +168,14 @@ class SessionFiles:
     def other_inputs(self) -> dict[str, Path]:
         """The files the open session reads besides itself, by what they are."""
         inputs = {"the study results file": self.study_file()}
-        table = get_path(self.data, "aero.derivatives_table")
-        if isinstance(table, str) and table.strip():
-            folder = self.path.parent if self.path is not None else Path.cwd()
-            inputs["the derivatives table (aero.derivatives_table)"] = folder / table
+        folder = self.path.parent if self.path is not None else Path.cwd()
+        for key, words in (
+            ("aero.derivatives_table", "the derivatives table"),
+            ("bridge.modal_file", "the modal file"),
+        ):
+            value = get_path(self.data, key)
+            if isinstance(value, str) and value.strip():
+                inputs[f"{words} ({key})"] = folder / value
         return inputs
 
     def is_open_file(self, path: Path) -> bool:
@@ -206,7 +210,8 @@ class SessionFiles:
                 self.ask_conflict(path, now)
                 return False
         try:
-            save_session(session, path)
+            # relative file paths re-pointed from the folder it was read from
+            save_session(session, path, origin=self.path.parent if self.path else None)
         except Exception as exc:
             reason = str(exc) if isinstance(exc, OSError | InputError) else f"{exc!r}"
             self.notify(

@@ -121,8 +121,9 @@ def resolve_section(session: Session, modes: Modes | None = None) -> SectionProp
     """Fill the null `section` values from the bridge (paper Table II, two modes).
 
     A modal bridge (``bridge.model = "modal"``) gives its file's half chord,
-    its deck's mass and inertia (`core.structure.deck_line`), its first
-    symmetric vertical and torsional modes and their damping ratios.
+    its deck's mass and inertia (`core.structure.deck_line`) and the
+    frequencies of its first symmetric vertical and torsional modes; the
+    damping ratios are ``bridge.damping_ratio`` for either model.
     """
     given = session.section.to_dict() if session.section else {}
     bridge = session.bridge
@@ -134,9 +135,10 @@ def resolve_section(session: Session, modes: Modes | None = None) -> SectionProp
         "zeta_heave": bridge.damping_ratio,
         "zeta_pitch": bridge.damping_ratio,
     }
-    if bridge.model == "modal":
-        derived |= _modal_section_modes(deck.modal, bridge.damping_ratio)
-    elif given.get("f_heave") is None or given.get("f_pitch") is None:
+    frequencies = given.get("f_heave") is None or given.get("f_pitch") is None
+    if frequencies and bridge.model == "modal":
+        derived |= _modal_section_frequencies(deck.modal, given)
+    elif frequencies:
         if modes is None:
             derived["f_heave"], derived["f_pitch"] = _section_frequencies(bridge)
         else:
@@ -148,26 +150,26 @@ def resolve_section(session: Session, modes: Modes | None = None) -> SectionProp
     return SectionProperties(**values, derived=tuple(k for k in values if given.get(k) is None))
 
 
-def _modal_section_modes(model, damping_ratio: float) -> dict[str, float]:
-    """Frequencies and damping of a modal file's first symmetric vertical and torsional
-    modes (the first of the kind when the file states no symmetry)."""
+def _modal_section_frequencies(model, given: dict) -> dict[str, float]:
+    """The frequencies of a modal file's first symmetric vertical and torsional modes
+    (the first of the kind when the file states no symmetry), for those not `given`.
+
+    The damping ratios are `bridge.damping_ratio`, as for the built-in model.
+    """
     out = {}
-    for kind, f_key, z_key in (
-        ("vertical", "f_heave", "zeta_heave"),
-        ("torsional", "f_pitch", "zeta_pitch"),
-    ):
+    for kind, key in (("vertical", "f_heave"), ("torsional", "f_pitch")):
+        if given.get(key) is not None:
+            continue
         modes = sorted((m for m in model.modes if m.kind == kind), key=lambda m: m.frequency_hz)
         symmetric = [m for m in modes if m.symmetry in ("symmetric", None)]
         if not symmetric:
             raise InputError(
                 Problem(
-                    f"section.{f_key}",
+                    f"section.{key}",
                     f"the modal file has no {kind} mode to derive it from: give it",
                 )
             )
-        mode = symmetric[0]
-        out[f_key] = float(mode.frequency_hz)
-        out[z_key] = float(mode.damping_ratio if mode.damping_ratio is not None else damping_ratio)
+        out[key] = float(symmetric[0].frequency_hz)
     return out
 
 

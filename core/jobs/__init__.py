@@ -50,6 +50,7 @@ from core.jobs.dependencies import (
     result_is_current,
     undeclared_jobs,
 )
+from core.jobs.modal_import import import_modes
 from core.jobs.operation import EnvelopeRequest, ScheduleRequest, StormRequest
 from core.jobs.registry import JOBS, Job, run_job
 from core.jobs.report import ReportRequest
@@ -77,6 +78,7 @@ __all__ = [
     "StabilityRequest",
     "StormRequest",
     "StudyRequest",
+    "import_modes",
     "job_dependencies",
     "modal_file_schema",
     "option",

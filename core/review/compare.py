@@ -17,7 +17,15 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
-from core.session import Session, bundled_path, field_specs, get_path, read_session_data, validate
+from core.session import (
+    Session,
+    bundled_path,
+    field_specs,
+    get_path,
+    key_applies,
+    read_session_data,
+    validate,
+)
 
 
 def _flat(data: dict[str, Any]) -> dict[str, Any]:
@@ -48,13 +56,14 @@ class ParameterRow:
 
 
 def parameter_rows(session: Session) -> list[ParameterRow]:
-    """Every parameter with its unit and whether it differs from the reference."""
+    """Every parameter the session's bridge model uses (`key_applies`), with its unit
+    and whether it differs from the reference."""
     specs = field_specs(Session)
     values = _flat(session.to_dict())
     reference = reference_values()
     rows = []
     for key, spec in specs.items():
-        if key in ("format", "version", "name"):
+        if key in ("format", "version", "name") or not key_applies(key, session.bridge.model):
             continue
         value, ref = _plain(values.get(key)), _plain(reference.get(key))
         rows.append(ParameterRow(key, value, spec.unit, ref, value != ref))

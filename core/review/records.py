@@ -20,6 +20,7 @@ from typing import Any
 
 from core.review.dependencies import result_fingerprint, result_is_current
 from core.session import Session
+from core.structure import modal_file_digest
 from core.version import __version__
 
 
@@ -44,7 +45,15 @@ def result_record(
 
 def method_choices(session: Session, kind: str) -> dict[str, Any]:
     """The modelling choices behind a result of `kind`."""
-    choices: dict[str, Any] = {"stretch": session.bridge.cables.stretch}
+    bridge = session.bridge
+    if bridge.model == "modal":  # the modes of another program: the file and its content
+        choices: dict[str, Any] = {
+            "bridge": "modal",
+            "modal_file": bridge.modal_file,
+            "modal_file_digest": modal_file_digest(session),
+        }
+    else:
+        choices = {"stretch": bridge.cables.stretch}
     if kind in ("stability", "study"):
         choices |= {"model": session.analysis.model, "aero": session.aero.theory}
     if kind != "modes":

@@ -31,7 +31,16 @@ The lowest stage: every other stage takes a validated `Session`.
 from core.atomic import write_atomic, write_atomic_with
 from core.session.actuator import Actuator
 from core.session.aerodynamics import Aero, Flaps
-from core.session.bridge import GRAVITY, Bridge, Cables, Girder, Section, Supports
+from core.session.bridge import (
+    FE_KEYS,
+    GRAVITY,
+    Bridge,
+    Cables,
+    Girder,
+    Section,
+    Supports,
+    key_applies,
+)
 from core.session.checks import (
     check_field,
     check_key,
@@ -65,7 +74,7 @@ from core.session.model_size import (
     span_elements,
 )
 from core.session.operation import Envelope, Schedule, Storm
-from core.session.paths import check_output, check_outputs_in, inputs_of
+from core.session.paths import check_output, check_outputs_in, inputs_of, same_file
 from core.session.schema import json_schema, resolve_block_type
 from core.session.session import (
     FORMAT_NAME,
@@ -89,6 +98,7 @@ from core.session.spec import Params, Spec, field_specs
 from core.session.wind import Buffeting, BuffetingSpeeds, Coefficients, Wind
 
 __all__ = [
+    "FE_KEYS",
     "FORMAT_NAME",
     "FORMAT_VERSION",
     "GRAVITY",
@@ -134,6 +144,7 @@ __all__ = [
     "inputs_of",
     "json_schema",
     "keep_origin",
+    "key_applies",
     "key_spec",
     "load_session",
     "load_warnings",
@@ -144,6 +155,7 @@ __all__ = [
     "resolve_block_type",
     "resolve_relative",
     "resolve_session_path",
+    "same_file",
     "save_session",
     "set_origin",
     "set_path",

@@ -287,6 +287,20 @@ class Bridge(Params):
         return problems
 
 
+def key_applies(key: str, model: str) -> bool:
+    """Whether the session key `key` (dotted) is used when ``bridge.model`` is `model`.
+
+    A modal bridge does not use the built-in model's keys (`FE_KEYS` and
+    ``bridge.supports``); the built-in model does not use ``bridge.modal_file``.
+    """
+    if model == "modal":
+        return not any(
+            key == f"bridge.{name}" or key.startswith(f"bridge.{name}.")
+            for name in (*FE_KEYS, "supports")
+        )
+    return key != "bridge.modal_file"
+
+
 def _required_text(key: str) -> str:
     """What an FE key holds, for the message that says it is missing."""
     f = next(f for f in dataclasses.fields(Bridge) if f.name == key)
@@ -386,4 +400,5 @@ __all__ = [
     "Girder",
     "Section",
     "Supports",
+    "key_applies",
 ]

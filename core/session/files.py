@@ -313,6 +313,44 @@ def session_json(session: Session) -> str:
     return json.dumps(session.to_dict(), indent=2, allow_nan=False) + "\n"
 
 
-def save_session(session: Session, path: str | os.PathLike[str]) -> Path:
-    """Write a session atomically: the old file stays intact until the new one is complete."""
-    return write_atomic(path, session_json(session))
+#: Session keys that name a file, relative to the session's folder when not absolute.
+FILE_KEYS = ("aero.derivatives_table", "bridge.modal_file")
+
+
+def rebased(data: dict[str, Any], origin: Path, folder: Path) -> dict[str, Any]:
+    """`data` with each relative `FILE_KEYS` path re-pointed from `origin` to `folder`.
+
+    A session saved into another folder still reads its table and modal
+    file: the path becomes relative to the new folder (absolute when no
+    relative path leads there, e.g. another drive).
+    """
+    out = data
+    for key in FILE_KEYS:
+        value = get_path(data, key)
+        if not isinstance(value, str) or not value.strip() or Path(value).is_absolute():
+            continue
+        target = (origin / Path(value).expanduser()).resolve()
+        try:
+            moved = os.path.relpath(target, folder.resolve())
+        except ValueError:
+            moved = str(target)
+        if out is data:
+            out = json.loads(json.dumps(data))
+        set_path(out, key, Path(moved).as_posix())
+    return out
+
+
+def save_session(
+    session: Session, path: str | os.PathLike[str], *, origin: Path | None = None
+) -> Path:
+    """Write a session atomically: the old file stays intact until the new one is complete.
+
+    Relative file paths in it (`FILE_KEYS`) are re-pointed to the new file's
+    folder from `origin`, default the folder the session was read from
+    (`set_origin`), so that saving elsewhere keeps them readable.
+    """
+    origin = origin if origin is not None else getattr(session, "_origin", None)
+    if origin is None:
+        return write_atomic(path, session_json(session))
+    data = rebased(session.to_dict(), Path(origin), Path(path).parent)
+    return write_atomic(path, json.dumps(data, indent=2, allow_nan=False) + "\n")

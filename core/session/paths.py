@@ -23,6 +23,7 @@ from core.session.session import Session
 #: Session keys that name a file the session reads, and what that file is.
 INPUT_KEYS = {
     "aero.derivatives_table": "the flutter-derivative table of the session",
+    "bridge.modal_file": "the modal file of the session",
 }
 
 Inputs = Mapping[str | os.PathLike[str], str] | Iterable[str | os.PathLike[str]]

@@ -156,13 +156,18 @@ def _session_modal(session: Session) -> tuple[ModalModel, str]:
         ) from None
 
 
-def _stamp(path: str | Path) -> tuple[int, int] | None:
-    """(modification time, size) of `path`, None when it cannot be read."""
+def _stamp(path: str | Path) -> tuple[int, ...] | None:
+    """What changes when `path` is written or replaced, None when it cannot be read.
+
+    The modification time and size, and the change time and inode: a copy
+    that keeps the old time and size (``cp -p``, ``rsync -t``) still changes
+    those two.
+    """
     try:
         stat = Path(path).stat()
     except OSError:
         return None
-    return stat.st_mtime_ns, stat.st_size
+    return stat.st_mtime_ns, stat.st_size, stat.st_ctime_ns, stat.st_ino
 
 
 #: The last few files read: resolved path -> (stamps of its files, model, digest).

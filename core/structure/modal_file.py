@@ -24,8 +24,7 @@ lateral ``l`` (m).
 * `write_modal_file` writes one atomically; `modal_schema` is its JSON Schema
   (``flaptui schema --modal``).
 
-The analyses do not read a modal file yet (issue 16's next step: the session's
-``bridge.model = "modal"``).
+A session reads a file with ``bridge.model = "modal"`` (`core.structure.deck`).
 """
 
 from __future__ import annotations

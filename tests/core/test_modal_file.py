@@ -13,6 +13,7 @@ import pytest
 from typer.testing import CliRunner
 
 from core.errors import InputError
+from core.session import bundled_folder
 from core.structure.modal_file import (
     MODAL_FORMAT,
     deck_modes,
@@ -26,6 +27,8 @@ from core.structure.modal_file import (
 from flaptui.cli import app
 
 runner = CliRunner()
+
+IABSE_FILE = bundled_folder() / "modal" / "great-belt-iabse.modal.json"
 
 
 @pytest.fixture(scope="module")
@@ -185,13 +188,12 @@ def test_the_cli_exports_and_refuses_to_overwrite_the_session(tmp_path):
 
 
 def test_the_converted_iabse_model_reads_with_the_published_frequencies():
-    """data/great-belt-iabse.modal.json (scripts/convert_iabse_great_belt.py from the
+    """sessions/modal/great-belt-iabse.modal.json (scripts/convert_iabse_great_belt.py from the
     IABSE TG3.1 step-2a model): 12 modes, the benchmark's first symmetric torsion at
     0.278 Hz and vertical modes from 0.084 Hz; its deck-line masses are the section's,
     so the check warns that heave modes are not orthogonal to them (the cables' mass)."""
-    from pathlib import Path
 
-    model = read_modal_file(Path(__file__).parents[2] / "data" / "great-belt-iabse.modal.json")
+    model = read_modal_file(IABSE_FILE)
     assert len(model.modes) == 12 and model.normalisation == "given"
     torsion = [m for m in model.modes if m.kind == "torsional"]
     assert [m.label for m in torsion] == ["T1 symmetric torsion", "T2 antisymmetric torsion"]
@@ -261,12 +263,11 @@ def test_the_iabse_model_flutters_near_the_paper_speed(great_belt):
     """The IABSE TG3.1 modes (no slopes: the spline), thin aerofoil at the session's
     rho and circulation: the first crossing is a flutter of T1 near 82 m/s (the paper's
     82 m/s; the built-in model's 77.4 m/s with its T1 at 0.249 Hz against 0.278 Hz)."""
-    from pathlib import Path
 
     from core.aero import aero_model
     from core.aero.modal_basis_file import basis_from_modal
 
-    model = read_modal_file(Path(__file__).parents[2] / "data" / "great-belt-iabse.modal.json")
+    model = read_modal_file(IABSE_FILE)
     basis = basis_from_modal(model)
     assert "cubic spline" in basis.extra["notes"][0]
     speed, frequency = first_crossing(basis, aero_model(great_belt, "thin-aerofoil"), 70, 95)
