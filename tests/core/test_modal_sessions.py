@@ -552,3 +552,18 @@ def test_more_flaps_than_the_files_main_span_elements_are_refused(gb_folder, gb_
     with pytest.raises(InputError) as built_in:
         load_session("great-belt", [f"flaps.count={n_main + 1}"])
     assert "flaps.count" in built_in.value.paths and f"<= {n_main}" in str(built_in.value)
+
+
+def test_a_session_saved_elsewhere_still_reads_its_modal_file(tmp_path):
+    """save_session re-points the relative bridge.modal_file to the new folder."""
+    from core.session import load_session, save_session
+    from core.structure import deck_line
+
+    session, _ = load_session("great-belt-iabse")
+    moved = tmp_path / "deeper" / "copy.json"
+    moved.parent.mkdir()
+    save_session(session, moved)
+    again, _ = load_session(moved)
+    assert again.bridge.modal_file != session.bridge.modal_file
+    assert not Path(again.bridge.modal_file).is_absolute()
+    assert deck_line(again).digest == deck_line(session).digest
