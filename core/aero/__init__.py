@@ -14,6 +14,8 @@
 - `roger`: Roger's rational approximation of the derivative loads (`roger_fit`);
 - `buffeting_loads`: quasi-steady buffeting loads and their generalised forces
   (`gust_load_matrix`, `bridge_load_map`, `section_load_map`);
+- `basis`: the generalised coordinates (`Basis`) and the bridge's vertical and
+  torsional DOFs with their load Gram matrices (`bridge_dofs`);
 - `aeroelastic`: the aeroelastic state-space model of the section or the
   bridge (bases, aerodynamic models, state matrices, mode shapes);
 - `modal_basis_file`: the basis of a deck-line modal model from another program

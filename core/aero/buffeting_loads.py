@@ -35,7 +35,7 @@ import numpy as np
 import scipy.sparse as sp
 from numpy.typing import NDArray
 
-from core.aero.aeroelastic import Basis
+from core.aero.basis import Basis
 from core.session import Coefficients
 from core.structure import (
     DOFS_PER_NODE,

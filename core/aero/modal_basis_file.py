@@ -29,7 +29,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.interpolate import CubicSpline
 
-from core.aero.aeroelastic import Basis, bridge_dofs
+from core.aero.basis import Basis, bridge_dofs
 from core.errors import InputError, Problem
 from core.structure.deck import deck_structure
 from core.structure.modal_file import ModalMode, ModalModel, deck_modes

@@ -18,9 +18,7 @@ lateral ``l`` (m).
 * `modal_model` is the built-in finite-element model's modes in this form
   (``flaptui modes SESSION --export FILE``), with the heave slopes of its
   Hermitian elements, so that a file written here and read back gives the same
-  loads (the research for the import found linear heave between the nodes 6 %
-  off in the load integrals and 0.06 m/s off in a flutter speed; the slopes make
-  the Hermitian integration of ``core.aero`` exact).
+  loads exactly (``docs/modal-format.md``, "How the shapes are integrated").
 * `write_modal_file` writes one atomically; `modal_schema` is its JSON Schema
   (``flaptui schema --modal``).
 
