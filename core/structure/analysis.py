@@ -74,6 +74,14 @@ class ModesResult:
         }
 
 
+def unit_shape(shape: np.ndarray) -> np.ndarray:
+    """`shape` scaled to a largest magnitude of 1, that largest excursion positive
+    (so plots and JSON are reproducible)."""
+    peak = np.max(np.abs(shape))
+    shape = shape / (peak if peak > 0 else 1.0)
+    return -shape if shape[np.argmax(np.abs(shape))] < 0 else shape
+
+
 def run_modes(
     session: Session,
     count: int | None = None,
@@ -115,12 +123,7 @@ def run_modes(
     infos = []
     for i, omega in enumerate(modes.omega):
         check_cancel(cancel)
-        shape = displacement_field(model, modes.shapes[:, i], modes.kinds[i])
-        peak = np.max(np.abs(shape))
-        shape = shape / (peak if peak > 0 else 1.0)
-        # sign: largest excursion positive, so plots and JSON are reproducible
-        if shape[np.argmax(np.abs(shape))] < 0:
-            shape = -shape
+        shape = unit_shape(displacement_field(model, modes.shapes[:, i], modes.kinds[i]))
         infos.append(
             ModeInfo(
                 index=i + 1,
@@ -180,11 +183,7 @@ def _file_modes(session: Session, count: int) -> ModesResult:
         if taken.get(mode.kind, 0) >= count:
             continue
         taken[mode.kind] = taken.get(mode.kind, 0) + 1
-        shape = _own_component(mode, model.half_chord)
-        peak = np.max(np.abs(shape))
-        shape = shape / (peak if peak > 0 else 1.0)
-        if shape[np.argmax(np.abs(shape))] < 0:
-            shape = -shape
+        shape = unit_shape(_own_component(mode, model.half_chord))
         infos.append(
             ModeInfo(
                 index=len(infos) + 1,

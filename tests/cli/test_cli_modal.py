@@ -133,32 +133,25 @@ def test_a_malformed_file_exits_2_naming_the_field(tmp_path, case):
     assert "Traceback" not in result.output
     assert not (tmp_path / "s.json").exists()
     # the same file behind a session: every analysis names it too
-    session = {
-        "format": "flaptui-session",
-        "version": 2,
-        "name": "broken",
-        "bridge": {"model": "modal", "modal_file": "m.json"},
-    }
-    (tmp_path / "b.json").write_text(json.dumps(session))
+    modal_session(tmp_path / "b.json", {"model": "modal", "modal_file": "m.json"})
     result = runner.invoke(app, ["stability", str(tmp_path / "b.json"), "--json"])
     assert result.exit_code == 2, result.output
     assert f"bridge.modal_file: {FIELDS[case]}" in result.stderr
     assert result.stdout == ""
 
 
+def modal_session(path: Path, bridge: dict) -> None:
+    """A session file with this bridge block and every other block at its default."""
+    session = {"format": "flaptui-session", "version": 2, "name": path.stem, "bridge": bridge}
+    path.write_text(json.dumps(session))
+
+
 def test_a_modal_session_without_its_file_exits_2(tmp_path):
-    session = {
-        "format": "flaptui-session",
-        "version": 2,
-        "name": "lost",
-        "bridge": {"model": "modal", "modal_file": "gone.json"},
-    }
-    (tmp_path / "s.json").write_text(json.dumps(session))
+    modal_session(tmp_path / "s.json", {"model": "modal", "modal_file": "gone.json"})
     result = runner.invoke(app, ["stability", str(tmp_path / "s.json")])
     assert result.exit_code == 2
     assert "bridge.modal_file" in result.stderr and "not found" in result.stderr
-    del session["bridge"]["modal_file"]
-    (tmp_path / "s.json").write_text(json.dumps(session))
+    modal_session(tmp_path / "s.json", {"model": "modal"})
     result = runner.invoke(app, ["stability", str(tmp_path / "s.json")])
     assert result.exit_code == 2
     assert "bridge.modal_file: missing" in result.stderr
