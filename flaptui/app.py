@@ -246,6 +246,8 @@ class FlaptuiApp(FormEditing, SessionFiles, JobRunning, ResultViews, App):
                 yield TabbedContent(id="forms")
             with TabPane("Modes", id="modes"), VerticalScroll(classes="pane"):
                 yield self.banner("#modes-banner")
+                yield self.banner("#modes-summary")
+                yield self.banner("#modes-notes", classes="notes")
                 yield DataTable(id="modes-table", cursor_type="row")
                 yield ResultPlot(id="modes-plot")
             with TabPane("Stability", id="stability"), VerticalScroll(classes="pane"):

@@ -425,12 +425,13 @@ def study(
     import signal
     import threading
 
-    from core.session import apply_overrides, read_session_data
+    from core.session import absolute_file_paths, apply_overrides, read_session_data
     from core.study import default_results_path
 
     # Raw data: a base that only becomes valid through --vary is a study too.
     data, path = guarded(lambda: read_session_data(session))
     base = guarded(lambda: apply_overrides(data, set_ or ()))
+    base = absolute_file_paths(base, path.parent)  # a point is validated on a worker
     base, warnings = clean_results(base)
     for warning in warnings:
         warn(warning)

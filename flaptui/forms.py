@@ -8,11 +8,18 @@ Each keystroke validates the whole session (about 1 ms) and marks only the
 fields whose problem changed; the result views, whose tables and plots take
 far longer to redraw, follow when typing pauses (`RESULTS_DELAY_S`) or the
 value is committed (enter, leaving the field, a choice or a checkbox).
+
+A key that the session's ``bridge.model`` does not read (a modal bridge's FE
+keys, a built-in bridge's ``bridge.modal_file``) is shown as such: its editor
+is disabled under a one-line note (`unused_note`), following the model as it
+is switched; a null value reads "none".
 """
 
 from __future__ import annotations
 
 import copy
+import dataclasses
+import functools
 import re
 from typing import Any
 
@@ -37,6 +44,7 @@ from core.session import (
     set_path,
     validate,
 )
+from core.session.bridge import FE_KEYS, Bridge
 from flaptui.screens import OrderedInput, plain
 
 #: Form tabs: title and the key prefixes they hold.
@@ -74,6 +82,63 @@ def form_of(key: str) -> str | None:
 
 #: Seconds without a keystroke after which the result views follow an edit.
 RESULTS_DELAY_S = 0.3
+
+#: What a field of a key the bridge's model does not use says, by ``bridge.model``.
+UNUSED_NOTES = {
+    "modal": 'not used: bridge.model is "modal" (the modes come from bridge.modal_file)',
+    "fe": 'not used: bridge.model is "fe" (the built-in finite-element model)',
+}
+
+#: The blocks and keys of ``bridge`` that only the built-in model reads: the FE keys
+#: and the bearings of its towers (`core.session.bridge.Bridge`).
+FE_ONLY = tuple(f"bridge.{key}" for key in (*FE_KEYS, "supports"))
+
+#: The blocks of ``bridge`` a session may leave out (a modal bridge's girder and cables).
+OPTIONAL_BLOCKS = tuple(
+    f"bridge.{f.name}" for f in dataclasses.fields(Bridge) if f.metadata.get("optional")
+)
+
+
+def drop_emptied_block(data: dict[str, Any], key: str) -> None:
+    """Take out of `data` the optional block of `key` if an edit left it holding nothing.
+
+    A block of `OPTIONAL_BLOCKS` that exists at all must be whole, also where
+    it is not used: a value typed into one field of a modal bridge's absent
+    girder (allowed while bridge.model was "fe") would leave the session
+    invalid until every other girder key was filled.  Emptying that field
+    again (an empty text, or "none" for a choice) removes the block.
+    """
+    block, _, _ = key.rpartition(".")
+    if block not in OPTIONAL_BLOCKS:
+        return
+    values = get_path(data, block)
+    if isinstance(values, dict) and all(v is None or v == "" for v in values.values()):
+        parent, _, name = block.rpartition(".")
+        get_path(data, parent).pop(name, None)
+
+
+def unused_note(key: str, data: dict[str, Any]) -> str:
+    """Why session key `key` does not apply to the session `data` (empty: it applies).
+
+    With ``bridge.model = "modal"`` the FE keys and ``bridge.supports`` are
+    not read (the modes come from the file); with ``"fe"`` (also when the key
+    is left out: the default) ``bridge.modal_file`` is not.  A model that is
+    neither is an invalid value, marked as such: then every key is shown as used.
+    """
+    model = get_path(data, "bridge.model", "fe")
+    return _unused_note(key, model) if isinstance(model, str) else ""
+
+
+@functools.lru_cache(maxsize=2048)
+def _unused_note(key: str, model: str) -> str:
+    # (cached: every keystroke asks it for each field built, up to ~540)
+    if model == "modal":
+        used = not any(key == k or key.startswith(k + ".") for k in FE_ONLY)
+    elif model == "fe":
+        used = key != "bridge.modal_file"
+    else:
+        used = True
+    return "" if used else UNUSED_NOTES[model]
 
 
 # --------------------------------------------------------------------------
@@ -202,13 +267,17 @@ class ParamField(Vertical):
     ParamField .field-label { width: 1fr; padding: 0 2 0 0; color: $text-muted; }
     ParamField .field-editor { width: 24; min-width: 16; }
     ParamField .field-error { color: $error; height: auto; display: none; }
+    ParamField .field-note { color: $text-muted; text-style: italic; display: none; }
     ParamField.-invalid Input { background: $error 40%; }
+    ParamField.-unused .field-label { color: $text-disabled; }
     """
 
     def __init__(self, key: str, spec: Spec, value: Any) -> None:
         super().__init__(id="field-" + key.replace(".", "-"))
         self.key, self.spec, self.value = key, spec, value
         self.error = ""  # the problem shown now: redrawn only when it changes
+        self.note = ""  # why the key does not apply now (empty: it does)
+        self.fixable = False  # another key of its block is wrong: it stays editable
 
     def compose(self) -> ComposeResult:
         name = self.key.split(".")[-1]
@@ -217,28 +286,49 @@ class ParamField(Vertical):
             yield Label(f"{name}{unit}: {self.spec.doc}", classes="field-label", markup=False)
             yield self.editor()
         yield Static("", classes="field-error", markup=False)
+        yield Static("", classes="field-note", markup=False)
 
     def editor(self) -> Input | Select | Checkbox:
         if self.spec.kind == "choice":
+            # A choice of a block the session leaves out (a modal bridge's cables)
+            # has no value: it shows "none" rather than a choice it does not hold,
+            # and a Select that showed one would announce it, an edit nobody made.
+            absent = self.value is None
+            fallback = Select.NULL if absent else self.spec.choices[0]
             return Select(
                 [(c, c) for c in self.spec.choices],
-                value=self.value if self.value in self.spec.choices else self.spec.choices[0],
-                allow_blank=False,
+                value=self.value if self.value in self.spec.choices else fallback,
+                allow_blank=absent,
+                prompt="none",
                 compact=True,
                 classes="field-editor",
             )
         if self.spec.kind == "bool":
             return Checkbox("", value=bool(self.value), compact=True, classes="field-editor")
-        hint = self.spec.range_text()
-        if self.spec.nullable and self.spec.null_means:
-            hint = f"empty: {self.spec.null_means}"
         return FieldInput(
             value=value_text(self.value),
-            placeholder=hint,
+            placeholder=self.hint(),
             compact=True,
             classes="field-editor",
             allowed=allowed_characters(self.spec),
         )
+
+    def hint(self) -> str:
+        """The editor's placeholder: what an empty value means, else the allowed range.
+
+        A key that does not apply and holds nothing reads "none".  A key that
+        only one bridge.model reads is nullable for the other model's sake
+        alone: where it applies it is required, so it shows what it takes.
+        """
+        if self.note and self.value in (None, ""):
+            return "none"
+        if unused_note(self.key, {"bridge": {"model": "fe"}}) != unused_note(
+            self.key, {"bridge": {"model": "modal"}}
+        ):
+            return self.spec.range_text().removesuffix(" or null")
+        if self.spec.nullable and self.spec.null_means:
+            return f"empty: {self.spec.null_means}"
+        return self.spec.range_text()
 
     def show_error(self, message: str) -> None:
         """Mark the field with `message` (empty: valid); nothing is redrawn if it is shown."""
@@ -249,6 +339,38 @@ class ParamField(Vertical):
         error = self.query_one(".field-error", Static)
         error.update(error_text(self.key, self.spec, self.value, message))
         error.display = bool(message)
+        self.set_editable()
+
+    def show_unused(self, note: str, fixable: bool = False) -> None:
+        """Mark the field as not applying, saying why (`note`; empty: it applies).
+
+        `fixable`: its block holds a wrong value, so that the field stays editable
+        (`set_editable`).
+        """
+        if (note, fixable) == (self.note, self.fixable):
+            return
+        self.fixable = fixable
+        if note != self.note:
+            self.note = note
+            self.set_class(bool(note), "-unused")
+            shown = self.query_one(".field-note", Static)
+            shown.update(note)
+            shown.display = bool(note)
+        self.set_editable()
+
+    def set_editable(self) -> None:
+        """Disable the editor of a key that does not apply, unless a value is wrong.
+
+        A wrong value of an unused key still blocks the analyses (the session
+        is validated whole): it stays editable, so that it can be put right;
+        so do the other keys of its block (`fixable`), which may be the ones to
+        empty (`drop_emptied_block`).
+        """
+        wrong = bool(self.error) or self.fixable
+        editor = self.query_one(".field-editor")
+        editor.disabled = bool(self.note) and not wrong
+        if isinstance(editor, Input):
+            editor.placeholder = self.hint()
 
 
 def field_marks(problems: dict[str, str], keys: set[str]) -> dict[str, str]:
@@ -310,6 +432,8 @@ class FormEditing:
         if field is None:
             return
         raw = event.value
+        if isinstance(event, Select.Changed) and raw is Select.NULL:
+            raw = None  # "none": the choice of a block left out (`ParamField.editor`)
         value = (
             field.spec.parse_text(raw)
             if isinstance(raw, str)
@@ -329,6 +453,7 @@ class FormEditing:
         if field.key.startswith("section.") and not isinstance(self.data.get("section"), dict):
             self.data["section"] = {}
         set_path(self.data, field.key, value)
+        drop_emptied_block(self.data, field.key)
         self.dirty = True
         self.revalidate()
         if committed:
@@ -364,8 +489,16 @@ class FormEditing:
         # (a walk by type: a CSS query over the whole app costs about 20 ms)
         fields = {field.key: field for field in self.base.walk_children(ParamField)}
         marks = field_marks(self.problems, set(fields))
+        # The optional blocks with a wrong value: only valid whole (`drop_emptied_block`).
+        troubled = {
+            block
+            for block in OPTIONAL_BLOCKS
+            for path in self.problems
+            if path == block or path.startswith(block + ".")
+        }
         for key, field in fields.items():
             field.show_error(marks.get(key, ""))
+            field.show_unused(unused_note(key, self.data), key.rpartition(".")[0] in troubled)
         banner = self.base.query_one("#validity", Static)
         if self.problems:
             listed = "; ".join(

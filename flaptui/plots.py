@@ -221,6 +221,39 @@ def mode_shapes(plt: Any, result: dict, indices: list[int]) -> None:
     plt.ylabel("normalised displacement")
 
 
+def modes_summary(result: dict) -> str:
+    """Where the modes come from, in one line.
+
+    A modal bridge's: the file and the program it names (``result["source"]``);
+    the built-in model's: its size, the cables' tension and the Rayleigh damping.
+    A result stored before modal bridges existed has no ``source``: the built-in model.
+    """
+    count = len(result.get("modes") or ())
+    source = result.get("source")
+    if source:
+        return f"{count} modes from {printable(source)}"
+    words = (
+        f"{count} modes of the built-in model: {result.get('dof', '?')} structural DOF, "
+        f"{result.get('elements', '?')} elements"
+    )
+    cable = result.get("cable") or {}
+    if "horizontal_tension_N" in cable:
+        dead = " (from the dead load)" if cable.get("tension_from_dead_load") else ""
+        words += f"; cable H = {cable['horizontal_tension_N']:.4g} N per cable{dead}"
+    rayleigh = result.get("rayleigh") or {}
+    if "ratio" in rayleigh:
+        fitted = " and ".join(f"{f:.3f}" for f in rayleigh.get("fitted_on_hz") or ())
+        words += f"; Rayleigh damping {rayleigh['ratio']:.2%}" + (
+            f" at {fitted} Hz" if fitted else ""
+        )
+    return words
+
+
+def modes_notes(result: dict) -> str:
+    """The notes of a modes result (the damping's origin, a file's warnings), one a line."""
+    return "\n".join(f"Note: {printable(note)}" for note in result.get("notes") or ())
+
+
 def critical_words(critical: dict) -> str:
     """``"flutter 77.4 m/s"``: how a critical speed reads on screen."""
     return f"{printable(critical['kind'])} {critical['speed']:.1f} m/s"

@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import copy
 from collections.abc import Callable
+from pathlib import Path
 from typing import Any
 
 from rich.text import Text
@@ -29,7 +30,7 @@ from textual_plotext import PlotextPlot
 from core.errors import InputError
 from core.jobs import JOBS as REGISTRY
 from core.jobs import result_is_current
-from core.session import Session, validate
+from core.session import Session, set_origin, validate
 from flaptui import buffeting_plots, plots
 from flaptui.assessment_views import ASSESSMENT_KEYS, ASSESSMENT_TEXT, AssessmentViews
 from flaptui.operation_views import OPERATION_KEYS, OPERATION_TEXT, OperationViews
@@ -60,6 +61,8 @@ PARTIAL_JOBS = ("layout", "study")
 #: after another session is opened (no view keeps the previous session's results).
 EMPTY_TEXT = {
     "#modes-banner": "No modal analysis yet: F5 runs it.",
+    "#modes-summary": "",
+    "#modes-notes": "",
     "#stability-banner": "No stability analysis yet: F6 runs it.",
     "#summary": "",
     "#plant-banner": "No plant yet: F7 builds it at control.plant_speed with the flaps form.",
@@ -134,6 +137,7 @@ class ResultViews(AssessmentViews, OperationViews):
 
     base: Any
     data: dict[str, Any]
+    path: Path | None
     problems: dict[str, str]
     robust_history: list[dict]
     no_color: bool
@@ -141,12 +145,21 @@ class ResultViews(AssessmentViews, OperationViews):
     buffeting_speed: float | None = None  # the speed of the buffeting spectra (m/s), if chosen
 
     def current_session(self) -> Session | None:
+        """The open session validated, reading its files from its own folder (None: invalid).
+
+        The folder matters to whether a result is current: the fingerprint of a
+        modal bridge's result holds its modal file's content (a derivative
+        table's too), read from where the session is, not from the working folder.
+        """
         if self.problems:
             return None
         try:
-            return validate(self.data)
+            session = validate(self.data)
         except InputError:
             return None
+        if self.path is not None:
+            set_origin(session, self.path.parent)
+        return session
 
     def clear_results(self) -> None:
         """Empty every result view: tables, plots, banners, the progress bar."""
@@ -165,10 +178,15 @@ class ResultViews(AssessmentViews, OperationViews):
         self.base.query_one("#progress", ProgressBar).update(total=1, progress=0)
 
     def set_banner(self, widget_id: str, text: str) -> None:
-        """One line of a view; the whole text is its tooltip (a line may be cut)."""
+        """One line of a view; the whole text is its tooltip (a line may be cut).
+
+        Notes (class ``notes``: a line each) take no room when there are none.
+        """
         widget = self.base.query_one(widget_id, Static)
         widget.update(text)
         widget.tooltip = text or None
+        if widget.has_class("notes"):
+            widget.display = bool(text)
 
     def show_results(self) -> None:
         current = self.current_session()
@@ -430,6 +448,9 @@ class ResultViews(AssessmentViews, OperationViews):
             return 0
 
     def show_modes(self, data: dict) -> None:
+        """Where the modes come from (a modal file or the built-in model), the table, a shape."""
+        self.set_banner("#modes-summary", plots.modes_summary(data))
+        self.set_banner("#modes-notes", plots.modes_notes(data))
         row = self.fill_table("#modes-table", plots.MODE_COLUMNS, plots.mode_rows(data))
         self.draw_mode(data, row)
 

@@ -17,7 +17,7 @@ from typing import Any
 from core.errors import InputError, Problem
 from core.jobs.request import Request, option
 from core.progress import Progress
-from core.session import Session, Spec, validate
+from core.session import Session, Spec, validate, with_absolute_paths
 
 #: Request fields passed to the study engine as its settings.
 STUDY_SETTINGS = ("design", "speeds", "target_gamma")
@@ -66,7 +66,8 @@ def _base(session: Session | Mapping[str, Any], request: StudyRequest) -> tuple[
             session = validate(dict(session))
         except InputError:
             return dict(session), request.check()[1]
-    return session.to_dict(), request.resolve(session).options
+    # absolute file paths: a point is validated again on a worker, elsewhere
+    return with_absolute_paths(session), request.resolve(session).options
 
 
 def study(

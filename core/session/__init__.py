@@ -51,6 +51,7 @@ from core.session.checks import (
     with_values,
 )
 from core.session.files import (
+    absolute_file_paths,
     apply_overrides,
     bundled_folder,
     bundled_path,
@@ -65,6 +66,7 @@ from core.session.files import (
     set_origin,
     set_path,
     type_text,
+    with_absolute_paths,
 )
 from core.session.model_size import (
     MAX_ELEMENTS,
@@ -127,6 +129,7 @@ __all__ = [
     "Storm",
     "Supports",
     "Wind",
+    "absolute_file_paths",
     "apply_overrides",
     "bundled_folder",
     "bundled_path",
@@ -164,6 +167,7 @@ __all__ = [
     "speed_range",
     "type_text",
     "validate",
+    "with_absolute_paths",
     "with_values",
     "write_atomic",
     "write_atomic_with",

@@ -340,6 +340,27 @@ def rebased(data: dict[str, Any], origin: Path, folder: Path) -> dict[str, Any]:
     return out
 
 
+def with_absolute_paths(session: Session) -> dict[str, Any]:
+    """The session as plain data, its relative `FILE_KEYS` resolved against its folder.
+
+    For data that leaves the session's folder: a study's points, validated
+    again on a Dask worker that runs elsewhere, still find the modal file.
+    """
+    origin = getattr(session, "_origin", None)
+    data = session.to_dict()
+    return data if origin is None else absolute_file_paths(data, origin)
+
+
+def absolute_file_paths(data: dict[str, Any], folder: str | os.PathLike[str]) -> dict[str, Any]:
+    """Raw session `data` (a copy) with its relative `FILE_KEYS` made absolute from `folder`."""
+    out = copy.deepcopy(data)
+    for key in FILE_KEYS:
+        value = get_path(out, key)
+        if isinstance(value, str) and value.strip() and not Path(value).is_absolute():
+            set_path(out, key, str((Path(folder) / Path(value).expanduser()).resolve()))
+    return out
+
+
 def save_session(
     session: Session, path: str | os.PathLike[str], *, origin: Path | None = None
 ) -> Path:

@@ -152,7 +152,15 @@ def _session_modal(session: Session) -> tuple[ModalModel, str]:
         return _read(path)
     except InputError as exc:
         raise InputError(
-            [Problem(f"bridge.modal_file: {p.path}", p.message) for p in exc.problems]
+            [
+                Problem(
+                    "bridge.modal_file"
+                    if p.path == "modal_file"
+                    else f"bridge.modal_file: {p.path}",
+                    p.message,
+                )
+                for p in exc.problems
+            ]
         ) from None
 
 

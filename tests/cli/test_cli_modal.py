@@ -181,3 +181,15 @@ def test_the_full_order_model_is_refused_naming_the_key():
     result = runner.invoke(app, ["stability", "great-belt-iabse", "--set", "analysis.model=full"])
     assert result.exit_code == 2
     assert "analysis.model" in result.stderr
+
+
+def test_a_study_of_a_modal_session_finds_its_file_from_any_folder(tmp_path, monkeypatch):
+    """The points are validated again on a worker: the modal file's path goes absolute."""
+    monkeypatch.chdir(tmp_path)
+    out = tmp_path / "st.jsonl"
+    grid = ["--vary", "aero.rho=1.225", "--workers", "1", "--out", str(out)]
+    result = runner.invoke(app, ["study", "great-belt-iabse", *grid, "--json"])
+    assert result.exit_code == 0, result.output
+    (point,) = json.loads(result.stdout)["points"]
+    assert point["status"] == "ok", point["error"]
+    assert point["flutter"] == pytest.approx(82.13, abs=0.02)

@@ -117,7 +117,7 @@ async def test_nan_and_garbage_results_are_dropped_and_the_parameters_load(tmp_p
     ],
 )
 async def test_any_exception_in_save_is_shown_and_the_edit_stays(session_file, monkeypatch, error):
-    def broken(session, path):
+    def broken(session, path, **_):
         raise error
 
     original = session_file.read_text()

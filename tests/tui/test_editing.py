@@ -271,8 +271,8 @@ async def test_escape_leaves_the_field_and_keys_type_only_what_the_field_takes(s
         await pilot.press("escape")
         assert not isinstance(app.focused, Input)
         assert app.focused is not None and app.focused.has_class("form")
-        await pilot.press("tab")
-        assert isinstance(app.focused, Input) and app.focused is not editor
+        await pilot.press("tab")  # into the form's first editor (bridge.model's choice)
+        assert app.focused.has_class("field-editor") and app.focused is not editor
         editor = await focus_field(app, pilot, "bridge.spans")
         await type_keys(app, ["end", "alt+2", "™", "x", "s"])
         await settle(pilot, editor)
