@@ -40,11 +40,12 @@ from core.session import (
     Session,
     Spec,
     get_path,
+    key_applies,
     set_origin,
     set_path,
     validate,
 )
-from core.session.bridge import FE_KEYS, Bridge
+from core.session.bridge import Bridge
 from flaptui.screens import OrderedInput, plain
 
 #: Form tabs: title and the key prefixes they hold.
@@ -89,10 +90,6 @@ UNUSED_NOTES = {
     "fe": 'not used: bridge.model is "fe" (the built-in finite-element model)',
 }
 
-#: The blocks and keys of ``bridge`` that only the built-in model reads: the FE keys
-#: and the bearings of its towers (`core.session.bridge.Bridge`).
-FE_ONLY = tuple(f"bridge.{key}" for key in (*FE_KEYS, "supports"))
-
 #: The blocks of ``bridge`` a session may leave out (a modal bridge's girder and cables).
 OPTIONAL_BLOCKS = tuple(
     f"bridge.{f.name}" for f in dataclasses.fields(Bridge) if f.metadata.get("optional")
@@ -132,13 +129,9 @@ def unused_note(key: str, data: dict[str, Any]) -> str:
 @functools.lru_cache(maxsize=2048)
 def _unused_note(key: str, model: str) -> str:
     # (cached: every keystroke asks it for each field built, up to ~540)
-    if model == "modal":
-        used = not any(key == k or key.startswith(k + ".") for k in FE_ONLY)
-    elif model == "fe":
-        used = key != "bridge.modal_file"
-    else:
-        used = True
-    return "" if used else UNUSED_NOTES[model]
+    if model not in UNUSED_NOTES:  # an invalid model, marked as such
+        return ""
+    return "" if key_applies(key, model) else UNUSED_NOTES[model]
 
 
 # --------------------------------------------------------------------------
@@ -322,9 +315,7 @@ class ParamField(Vertical):
         """
         if self.note and self.value in (None, ""):
             return "none"
-        if unused_note(self.key, {"bridge": {"model": "fe"}}) != unused_note(
-            self.key, {"bridge": {"model": "modal"}}
-        ):
+        if key_applies(self.key, "fe") != key_applies(self.key, "modal"):
             return self.spec.range_text().removesuffix(" or null")
         if self.spec.nullable and self.spec.null_means:
             return f"empty: {self.spec.null_means}"

@@ -21,7 +21,7 @@ from core.session import (
     bundled_folder,
     bundled_path,
     clean_results,
-    get_path,
+    inputs_of,
     read_session_data,
     resolve_session_path,
     save_session,
@@ -168,14 +168,9 @@ class SessionFiles:
     def other_inputs(self) -> dict[str, Path]:
         """The files the open session reads besides itself, by what they are."""
         inputs = {"the study results file": self.study_file()}
-        folder = self.path.parent if self.path is not None else Path.cwd()
-        for key, words in (
-            ("aero.derivatives_table", "the derivatives table"),
-            ("bridge.modal_file", "the modal file"),
-        ):
-            value = get_path(self.data, key)
-            if isinstance(value, str) and value.strip():
-                inputs[f"{words} ({key})"] = folder / value
+        for path, words in inputs_of(self.data, self.path).items():
+            if self.path is None or path != self.path:  # the session itself may be saved
+                inputs[words] = path
         return inputs
 
     def is_open_file(self, path: Path) -> bool:

@@ -15,7 +15,7 @@ import json
 import os
 import stat
 import sys
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
 from importlib import resources
 from pathlib import Path
 from typing import Any
@@ -313,8 +313,28 @@ def session_json(session: Session) -> str:
     return json.dumps(session.to_dict(), indent=2, allow_nan=False) + "\n"
 
 
-#: Session keys that name a file, relative to the session's folder when not absolute.
-FILE_KEYS = ("aero.derivatives_table", "bridge.modal_file")
+#: Session keys that name a file the session reads (relative to its folder when not
+#: absolute), and the words that name that file.
+FILE_KEYS = {
+    "aero.derivatives_table": "the flutter-derivative table of the session",
+    "bridge.modal_file": "the modal file of the session",
+}
+
+
+def _map_file_paths(
+    data: dict[str, Any], origin: str | os.PathLike[str], convert: Callable[[Path], str]
+) -> dict[str, Any]:
+    """`data` (a copy when changed) with each relative `FILE_KEYS` path replaced by
+    ``convert(its absolute path)``, the path resolved from the folder `origin`."""
+    out = data
+    for key in FILE_KEYS:
+        value = get_path(data, key)
+        if not isinstance(value, str) or not value.strip() or Path(value).is_absolute():
+            continue
+        if out is data:
+            out = copy.deepcopy(data)
+        set_path(out, key, convert((Path(origin) / Path(value).expanduser()).resolve()))
+    return out
 
 
 def rebased(data: dict[str, Any], origin: Path, folder: Path) -> dict[str, Any]:
@@ -324,20 +344,14 @@ def rebased(data: dict[str, Any], origin: Path, folder: Path) -> dict[str, Any]:
     file: the path becomes relative to the new folder (absolute when no
     relative path leads there, e.g. another drive).
     """
-    out = data
-    for key in FILE_KEYS:
-        value = get_path(data, key)
-        if not isinstance(value, str) or not value.strip() or Path(value).is_absolute():
-            continue
-        target = (origin / Path(value).expanduser()).resolve()
+
+    def relative(target: Path) -> str:
         try:
-            moved = os.path.relpath(target, folder.resolve())
+            return Path(os.path.relpath(target, folder.resolve())).as_posix()
         except ValueError:
-            moved = str(target)
-        if out is data:
-            out = json.loads(json.dumps(data))
-        set_path(out, key, Path(moved).as_posix())
-    return out
+            return str(target)
+
+    return _map_file_paths(data, origin, relative)
 
 
 def with_absolute_paths(session: Session) -> dict[str, Any]:
@@ -352,13 +366,8 @@ def with_absolute_paths(session: Session) -> dict[str, Any]:
 
 
 def absolute_file_paths(data: dict[str, Any], folder: str | os.PathLike[str]) -> dict[str, Any]:
-    """Raw session `data` (a copy) with its relative `FILE_KEYS` made absolute from `folder`."""
-    out = copy.deepcopy(data)
-    for key in FILE_KEYS:
-        value = get_path(out, key)
-        if isinstance(value, str) and value.strip() and not Path(value).is_absolute():
-            set_path(out, key, str((Path(folder) / Path(value).expanduser()).resolve()))
-    return out
+    """Raw session `data` with its relative `FILE_KEYS` made absolute from `folder`."""
+    return _map_file_paths(data, folder, str)
 
 
 def save_session(

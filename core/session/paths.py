@@ -17,14 +17,11 @@ from pathlib import Path
 from typing import Any
 
 from core.errors import InputError, Problem
-from core.session.files import get_path, resolve_relative
+from core.session.files import FILE_KEYS, get_path, resolve_relative
 from core.session.session import Session
 
 #: Session keys that name a file the session reads, and what that file is.
-INPUT_KEYS = {
-    "aero.derivatives_table": "the flutter-derivative table of the session",
-    "bridge.modal_file": "the modal file of the session",
-}
+INPUT_KEYS = FILE_KEYS
 
 Inputs = Mapping[str | os.PathLike[str], str] | Iterable[str | os.PathLike[str]]
 

@@ -275,3 +275,23 @@ async def test_an_unused_key_with_a_wrong_value_stays_editable(modal_file):
         assert app.data["bridge"]["sag"] is None
         assert "All parameters valid" in text_of(app, "#validity")
         assert locked(app, "bridge.sag")
+
+
+async def test_saving_never_replaces_the_modal_file_and_elsewhere_keeps_it_read(
+    modal_file, modal_folder, tmp_path
+):
+    """The modal file is an input of the session: a save onto it is refused; a save into
+    another folder re-points bridge.modal_file so that the copy still reads it."""
+    modes = modal_folder / "gb.json"
+    before = modes.read_bytes()
+    app = FlaptuiApp(modal_file)
+    async with app.run_test(size=SIZE) as pilot:
+        await pilot.pause()
+        assert "the modal file of the session (bridge.modal_file)" in app.other_inputs()
+        assert not app.save_to(modes)
+        assert modes.read_bytes() == before
+        moved = tmp_path / "elsewhere" / "copy.json"
+        moved.parent.mkdir()
+        assert app.save_to(moved)
+    saved = json.loads(moved.read_text())["bridge"]["modal_file"]
+    assert (moved.parent / saved).resolve() == modes.resolve()
