@@ -1,7 +1,7 @@
 """The app's own files, and the checks that keep a session's file safe.
 
-- the last session opened (``$XDG_CONFIG_HOME/flaptui/state.json``);
-- recovery copies (``$XDG_CACHE_HOME/flaptui/recovery/``): one per session
+- the last session opened (``state.json`` in the config folder, `config_folder`);
+- recovery copies (``recovery/`` in the cache folder, `cache_folder`): one per session
   file, named by its stem and a hash of its full resolved path (so that
   ``/X/a_b.json`` and ``/X/a/b.json`` never share one), and one per untitled
   session of each app instance (``untitled-<id>.json``).  A copy the user
@@ -11,6 +11,14 @@
   first;
 - `target_problem`: why a path cannot take a save (a folder, not writable, an
   input of the session).
+
+The config and cache folders are the platform's (platformdirs):
+``~/.config/flaptui`` and ``~/.cache/flaptui`` on Linux,
+``~/Library/Application Support/flaptui`` and ``~/Library/Caches/flaptui`` on
+macOS, ``%LOCALAPPDATA%\\flaptui`` and ``%LOCALAPPDATA%\\flaptui\\Cache`` on
+Windows.  An explicit ``XDG_CONFIG_HOME`` / ``XDG_CACHE_HOME`` is honoured on
+every platform (``$XDG_CONFIG_HOME/flaptui``): the tests keep their files in
+a temporary folder that way.
 """
 
 from __future__ import annotations
@@ -20,20 +28,41 @@ import json
 import os
 import re
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
+import platformdirs
+
 from core.session import write_atomic
+
+APP_NAME = "flaptui"
+
+
+def _folder(variable: str, platform_folder: Callable[..., str]) -> Path:
+    """``$variable/flaptui`` when the variable is set (non-empty), else the platform's."""
+    explicit = os.environ.get(variable, "").strip()
+    if explicit:
+        return Path(explicit) / APP_NAME
+    return Path(platform_folder(APP_NAME, appauthor=False))
+
+
+def config_folder() -> Path:
+    """The app's config folder (`XDG_CONFIG_HOME` first, then platformdirs')."""
+    return _folder("XDG_CONFIG_HOME", platformdirs.user_config_dir)
+
+
+def cache_folder() -> Path:
+    """The app's cache folder (`XDG_CACHE_HOME` first, then platformdirs')."""
+    return _folder("XDG_CACHE_HOME", platformdirs.user_cache_dir)
 
 
 def state_file() -> Path:
-    root = Path(os.environ.get("XDG_CONFIG_HOME", Path.home() / ".config"))
-    return root / "flaptui" / "state.json"
+    return config_folder() / "state.json"
 
 
 def recovery_folder() -> Path:
-    root = Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache"))
-    return root / "flaptui" / "recovery"
+    return cache_folder() / "recovery"
 
 
 def last_session() -> Path | None:

@@ -7,14 +7,17 @@ saving session files.
   optional explicit `Section`; `GRAVITY`;
 - `aerodynamics`: the `Aero` and `Flaps` blocks;
 - `actuator`: the `Actuator` block (servo, limits, delay, sensor noise);
-- `migration`: reading files of an earlier format version (`migrate`);
-- `settings`: `SpeedRange`, `ControlSpeeds`, `Analysis`, `Control`, `Simulation`;
+- `migration`: reading files of an earlier format version (`migrate`, a chain
+  of one step per version, `STEPS`; a newer version is refused);
+- `settings`: `SpeedRange` (a range or a list of speeds, `parse_speeds`),
+  `ControlSpeeds`, `Analysis`, `Control`, `Simulation`;
 - `operation`: the whole-storm blocks: `Schedule` (``control.schedule``), `Storm`
   and `Envelope`;
 - `wind`: the `Wind`, `Coefficients` (``aero.coefficients``) and `Buffeting` blocks;
 - `session`: the whole `Session`, `validate`, and `clean_results` (invalid stored
   results dropped with a warning, `load_warnings`);
-- `schema`: `json_schema` and `resolve_block_type` (a dotted key's declaration);
+- `schema`: `json_schema` (draft 2020-12, ``$id`` with the format version, a
+  ``unit`` keyword per key) and `resolve_block_type` (a dotted key's declaration);
 - `reference`: the key table of `docs/sessions.md`
   (``python -m core.session.reference`` prints it);
 - `files`: reading, overriding, fingerprinting and saving session files;
@@ -23,7 +26,8 @@ saving session files.
   `MAX_ELEMENTS` and the flap-count check against the main span;
 - `consistency`: checks across blocks (the flaps against the deck and mesh);
 - `paths`: outputs that must not be inputs (`inputs_of`, `check_output`);
-- `checks`: one validation path for values that override a session key.
+- `checks`: one validation path for values that override a session key
+  (`speed_range`, `speed_list`: every form of a speeds value).
 
 The lowest stage: every other stage takes a validated `Session`.
 """
@@ -88,13 +92,14 @@ from core.session.session import (
 )
 from core.session.settings import (
     MAX_SIMULATION_STEPS,
+    SPEEDS_FORMS,
     Analysis,
     Control,
     ControlSpeeds,
     Simulation,
     SpeedRange,
     compensator_problem,
-    parse_speed_range,
+    parse_speeds,
 )
 from core.session.spec import Params, Spec, field_specs
 from core.session.wind import Buffeting, BuffetingSpeeds, Coefficients, Wind
@@ -106,6 +111,7 @@ __all__ = [
     "GRAVITY",
     "MAX_ELEMENTS",
     "MAX_SIMULATION_STEPS",
+    "SPEEDS_FORMS",
     "Actuator",
     "Aero",
     "Analysis",
@@ -153,7 +159,7 @@ __all__ = [
     "load_warnings",
     "main_span_elements",
     "main_span_index",
-    "parse_speed_range",
+    "parse_speeds",
     "read_session_data",
     "resolve_block_type",
     "resolve_relative",

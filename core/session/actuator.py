@@ -12,7 +12,7 @@ conventions: ``docs/method-actuator.md``.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import ClassVar
+from typing import Any, ClassVar
 
 from core.errors import Problem
 from core.session.spec import Params, param
@@ -93,6 +93,19 @@ class Actuator(Params):
         if self.bandwidth_hz is None:
             return "ideal"
         return "first-order" if self.damping is None else "second-order"
+
+    @classmethod
+    def schema_conditions(cls) -> list[dict[str, Any]]:
+        """`cross_checks` as the JSON Schema states it: a damping needs a bandwidth."""
+        return [
+            {
+                "if": {"properties": {"damping": {"type": "number"}}, "required": ["damping"]},
+                "then": {
+                    "required": ["bandwidth_hz"],
+                    "properties": {"bandwidth_hz": {"type": "number"}},
+                },
+            }
+        ]
 
     def cross_checks(self) -> list[Problem]:
         if self.damping is not None and self.bandwidth_hz is None:

@@ -7,8 +7,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import ClassVar
 
-from core.errors import Problem
-from core.session.spec import Params, block, format_number, param
+from core.session.spec import Params, block, param
 from core.session.wind import Coefficients
 
 
@@ -53,18 +52,11 @@ class Aero(Params):
         gt=0,
         le=1000,
         lengths=(4,),
+        unique=True,  # two equal lag rates make Roger's least-squares fit singular
         nullable=True,
         null_means="placed by flaptui's rule (docs/method-flutter-derivatives.md)",
     )
     coefficients: Coefficients = block(Coefficients)
-
-    def cross_checks(self) -> list[Problem]:
-        poles = self.roger_poles
-        if poles is not None and len(set(poles)) != len(poles):
-            # Two equal lag rates make Roger's least-squares fit singular.
-            shown = ", ".join(format_number(p) for p in poles)
-            return [Problem(f"{self.path}.roger_poles", f"must be distinct, got {shown}")]
-        return []
 
 
 @dataclass(frozen=True, kw_only=True)

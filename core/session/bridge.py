@@ -218,19 +218,21 @@ class Bridge(Params):
         return self.spans[main_span_index(self.spans)]
 
     @classmethod
-    def schema_conditions(cls) -> dict:
+    def schema_conditions(cls) -> list[dict]:
         """The keys each ``model`` requires, for the JSON Schema (`core.session.schema`)."""
-        return {
-            "if": {"properties": {"model": {"const": "modal"}}, "required": ["model"]},
-            "then": {
-                "required": ["modal_file"],
-                "properties": {"modal_file": {"type": "string"}},
-            },
-            "else": {
-                "required": list(FE_KEYS),
-                "properties": {key: {"not": {"type": "null"}} for key in FE_KEYS},
-            },
-        }
+        return [
+            {
+                "if": {"properties": {"model": {"const": "modal"}}, "required": ["model"]},
+                "then": {
+                    "required": ["modal_file"],
+                    "properties": {"modal_file": {"type": "string"}},
+                },
+                "else": {
+                    "required": list(FE_KEYS),
+                    "properties": {key: {"not": {"type": "null"}} for key in FE_KEYS},
+                },
+            }
+        ]
 
     def cross_checks(self) -> list[Problem]:
         if self.model == "modal":

@@ -18,7 +18,8 @@ from core.errors import InputError, Problem
 from core.session.files import keep_origin, set_path
 from core.session.schema import resolve_block_type
 from core.session.session import Session, validate
-from core.session.spec import Params, Spec
+from core.session.settings import SPEEDS_FORMS
+from core.session.spec import Params, Spec, show_value
 
 
 def check_field(name: str, spec: Spec, value: Any) -> Any:
@@ -63,46 +64,49 @@ def check_value(key: str, value: Any) -> None:
 
 
 def speed_range(key: str, raw: Any) -> list[float]:
-    """The speeds of a range given for the block ``key`` (e.g. ``control.speeds``).
+    """The speeds given for the speeds block ``key`` (e.g. ``control.speeds``), in m/s.
 
-    ``raw`` is ``"start:stop:step"``, ``[start, stop, step]`` or a mapping,
-    checked by that block's own fields and cross-checks.
+    ``raw`` takes every form the block takes in a session file (one rule, the
+    block's): ``"start:stop:step"``, a comma list ``"60,65,70"``, a list of
+    speeds or a mapping, checked by that block's fields and cross-checks.
+    Anything else is an `InputError` naming ``key``: "must be start:stop:step
+    or a list of speeds like 60,65,70, got ...".
     """
     block = resolve_block_type(key)
     if not (isinstance(block, type) and issubclass(block, Params) and hasattr(block, "values")):
         raise InputError(Problem(key, "not a speed range of the session"))
+    if hasattr(raw, "tolist"):  # a numpy array of speeds
+        raw = raw.tolist()
     problems: list[Problem] = []
     built = block.from_dict(block.coerce(raw), problems)
     if problems or built is None:
-        raise InputError(problems or [Problem(key, "expected start:stop:step")])
+        raise InputError(problems or [Problem(key, f"must be {SPEEDS_FORMS}")])
     return built.values()
 
 
 def speed_list(
     key: str, raw: Any, *, name: str | None = None, positive: bool = False
 ) -> list[float]:
-    """Wind speeds given for the range block ``key``, ascending without repeats (m/s).
+    """Wind speeds given for the speeds block ``key``, ascending without repeats (m/s).
 
-    ``raw`` is a range (``"start:stop:step"`` or a mapping, checked by
-    `speed_range`) or a sequence of speeds, each checked with the bounds of
-    ``key.stop`` (and ``> 0`` when `positive`).  Problems name ``name``
-    (default ``key``).
+    ``raw`` is any form `speed_range` takes (a range, a comma list, a list of
+    speeds, a mapping); with `positive` each speed must also be ``> 0``.  A
+    problem of the speeds as a whole (a list, a text) names ``name`` (default
+    ``key``); one of a range's field names that field (``control.speeds.stop``).
     """
     name = name or key
-    if isinstance(raw, str | Mapping):
+    if not isinstance(raw, str | Mapping | Sequence) and not hasattr(raw, "tolist"):
+        raise InputError(Problem(name, f"must be {SPEEDS_FORMS}, got {show_value(raw)}"))
+    try:
         values = speed_range(key, raw)
-    elif isinstance(raw, Sequence):
-        values = list(raw)
-    else:
+    except InputError as exc:  # a problem of the speeds as a whole names `name`
         raise InputError(
-            Problem(name, f"must be start:stop:step or a list of speeds, got {raw!r}")
-        )
-    if not values:
-        raise InputError(Problem(name, "no wind speeds given"))
-    spec = key_spec(f"{key}.stop")
+            [Problem(name, p.message) if p.path == key else p for p in exc.problems]
+        ) from None
     if positive:
-        spec = dataclasses.replace(spec, ge=None, gt=0.0)
-    return sorted({check_field(name, spec, value) for value in values})
+        spec = dataclasses.replace(key_spec(f"{key}.stop"), ge=None, gt=0.0)
+        values = [check_field(name, spec, value) for value in values]
+    return sorted(set(values))
 
 
 def with_values(session: Session, values: Mapping[str, Any]) -> Session:

@@ -22,8 +22,9 @@ from typing import Any
 
 from core.atomic import write_atomic
 from core.errors import InputError, Problem
+from core.session.migration import migrate
 from core.session.schema import resolve_block_type
-from core.session.session import Session, validate
+from core.session.session import Session, add_warnings, validate
 from core.session.spec import Params, Spec, show_value
 
 BUNDLED_PACKAGE = "core.bundled_sessions"
@@ -203,8 +204,12 @@ def load_session(
         Every problem found, each naming its key path.
     """
     data, path = read_session_data(ref)
+    # Migrated before the overrides: an override is of the current format (a speeds
+    # list typed on the command line is a list of speeds, whatever the file's version).
+    data, moved = migrate(data)
     data = apply_overrides(data, overrides)
     session = validate(data)
+    add_warnings(session, moved)
     set_origin(session, path.parent)
     return session, path
 
@@ -249,6 +254,8 @@ def type_text(key: str, text: str) -> Any:
         return target.parse_text(text)
     if isinstance(target, type) and issubclass(target, Params):
         coerced = target.coerce(text.strip())
+        if isinstance(coerced, str) and target.list_spec() is not None and not _is_json(coerced):
+            return coerced  # not a speeds text: the block's check names its forms
         if isinstance(coerced, str):
             try:
                 coerced = json.loads(coerced)
@@ -263,6 +270,11 @@ def type_text(key: str, text: str) -> Any:
     raise InputError(Problem(key, "cannot be set from the command line"))
 
 
+def _is_json(text: str) -> bool:
+    """Whether `text` opens a JSON list or object (``[60, 65]``, ``{"start": 40}``)."""
+    return text.startswith(("[", "{"))
+
+
 def parse_override(text: str) -> tuple[str, Any]:
     """Split ``key=value`` and type the value by the schema of ``key`` (`type_text`)."""
     if "=" not in text:
@@ -273,7 +285,15 @@ def parse_override(text: str) -> tuple[str, Any]:
 
 
 def apply_overrides(data: dict[str, Any], overrides: Iterable[str]) -> dict[str, Any]:
-    """A copy of `data` with each ``dotted.key=value`` override applied."""
+    """A copy of `data` with each ``dotted.key=value`` override applied.
+
+    Overrides are values of the current format: data of an earlier version is
+    migrated first (`migrate`; `load_session` keeps what it says), so that a
+    value means what it means today.
+    """
+    overrides = list(overrides)
+    if overrides:
+        data, _ = migrate(data)
     out = copy.deepcopy(data)
     for text in overrides:
         key, value = parse_override(text)

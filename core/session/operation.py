@@ -9,18 +9,16 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from itertools import pairwise
-from typing import ClassVar
+from typing import Any, ClassVar
 
 from core.errors import Problem
 from core.session.spec import Params, format_number, param
 
 
-def _ascending(path: str, speeds: tuple[float, ...] | None, least: int) -> list[Problem]:
-    """``speeds`` strictly ascending with at least ``least`` values (None: no problem)."""
+def _ascending(path: str, speeds: tuple[float, ...] | None) -> list[Problem]:
+    """``speeds`` strictly ascending (None: no problem; the count is the key's `Spec`'s)."""
     if speeds is None:
         return []
-    if len(speeds) < least:
-        return [Problem(path, f"give at least {least} speeds, got {len(speeds)}")]
     if any(b <= a for a, b in pairwise(speeds)):
         shown = ", ".join(format_number(s) for s in speeds)
         return [Problem(path, f"must be strictly ascending, got [{shown}]")]
@@ -41,6 +39,7 @@ class Schedule(Params):
         doc="design speeds of the scheduled controller",
         gt=0,
         le=1000,
+        min_items=2,
         nullable=True,
         null_means="every `spacing` m/s from below 0.75 x the open-loop flutter speed up "
         "to the highest speed where gamma_min <= max_gamma",
@@ -88,7 +87,7 @@ class Schedule(Params):
     )
 
     def cross_checks(self) -> list[Problem]:
-        return _ascending(f"{self.path}.speeds", self.speeds, 2)
+        return _ascending(f"{self.path}.speeds", self.speeds)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -139,6 +138,19 @@ class Storm(Params):
         le=90,
     )
 
+    @classmethod
+    def schema_conditions(cls) -> list[dict[str, Any]]:
+        """`cross_checks` as the JSON Schema states it: no ramp needs a duration."""
+        return [
+            {
+                "if": {"properties": {"ramp_s": {"maximum": 0}}, "required": ["ramp_s"]},
+                "then": {
+                    "required": ["duration_s"],
+                    "properties": {"duration_s": {"type": "number"}},
+                },
+            }
+        ]
+
     def cross_checks(self) -> list[Problem]:
         if self.duration_s is None and self.ramp_s <= 0:
             return [Problem(f"{self.path}.duration_s", "must be set when storm.ramp_s is 0")]
@@ -158,6 +170,7 @@ class Envelope(Params):
         doc="mean wind speeds assessed",
         gt=0,
         le=1000,
+        min_items=1,
         nullable=True,
         null_means="15 speeds from the schedule's lowest design speed to its highest",
     )
@@ -190,7 +203,7 @@ class Envelope(Params):
     )
 
     def cross_checks(self) -> list[Problem]:
-        return _ascending(f"{self.path}.speeds", self.speeds, 1)
+        return _ascending(f"{self.path}.speeds", self.speeds)
 
 
 __all__ = ["Envelope", "Schedule", "Storm"]

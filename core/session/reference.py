@@ -17,7 +17,13 @@ from core.session.spec import Params, Spec, field_default, join_key
 def reference_rows(cls: type[Params] = Session) -> list[tuple[str, str, str, str, str]]:
     """Rows ``(key, unit, default, allowed, description)`` of every leaf key."""
     rows = []
+    listed = cls.list_spec()
+    if listed is not None:  # the block as a whole also takes a list (or its texts)
+        allowed = f"{cls.shorthand}, or the keys below"
+        rows.append((cls.path, listed.unit, "", allowed, (cls.__doc__ or "").splitlines()[0]))
     for f in dataclasses.fields(cls):  # type: ignore[arg-type]
+        if f.metadata.get("internal"):
+            continue
         if "block" in f.metadata:
             rows.extend(reference_rows(f.metadata["block"]))
             continue

@@ -8,49 +8,95 @@ import dataclasses
 from dataclasses import MISSING
 from typing import Any
 
-from core.session.session import FORMAT_NAME, FORMAT_VERSION, Session
+from core.session.session import FORMAT_NAME, FORMAT_VERSION, PROVENANCE_TYPES, Session
 from core.session.spec import Params, Spec, field_default
 
+#: The stable address of the schema of one format version (``$id``).
+SCHEMA_ID = "https://flaptui.example/schema/session-v{version}.json"
 
-def _spec_schema(spec: Spec, default: Any) -> dict[str, Any]:
+#: The JSON type of each Python type a stored result's provenance may hold.
+_JSON_TYPES = {str: "string", int: "number", float: "number", dict: "object"}
+
+
+def _bounds(spec: Spec) -> dict[str, Any]:
     bounds = {
         "exclusiveMinimum": spec.gt,
         "minimum": spec.ge,
         "exclusiveMaximum": spec.lt,
         "maximum": spec.le,
     }
-    bounds = {k: v for k, v in bounds.items() if v is not None}
+    return {k: v for k, v in bounds.items() if v is not None}
+
+
+def _list_schema(spec: Spec) -> dict[str, Any]:
+    """A ``"floats"`` `Spec` as an array schema: item type and bounds, counts, distinctness."""
+    item = "integer" if spec.whole else "number"  # 5.0 is an integer to JSON Schema too
+    schema: dict[str, Any] = {"type": "array", "items": {"type": item, **_bounds(spec)}}
+    if len(spec.lengths) == 1:
+        schema["minItems"] = schema["maxItems"] = spec.lengths[0]
+    elif spec.lengths:  # e.g. 1 or 3 spans: each length exactly, not the interval
+        schema["anyOf"] = [{"minItems": n, "maxItems": n} for n in spec.lengths]
+    if spec.min_items:
+        schema["minItems"] = spec.min_items
+    if spec.max_items is not None:
+        schema["maxItems"] = spec.max_items
+    if spec.unique:
+        schema["uniqueItems"] = True
+    return schema
+
+
+def _spec_schema(spec: Spec, default: Any) -> dict[str, Any]:
+    """One leaf key's schema: the same rules as `Spec.check`, the unit as ``"unit"``."""
     if spec.kind in ("float", "int"):
         schema: dict[str, Any] = {
             "type": "number" if spec.kind == "float" else "integer",
-            **bounds,
+            **_bounds(spec),
         }
     elif spec.kind == "bool":
         schema = {"type": "boolean"}
     elif spec.kind == "choice":
         schema = {"type": "string", "enum": list(spec.choices)}
     elif spec.kind == "str":
-        schema = {"type": "string", "minLength": 1}
+        schema = {"type": "string", "pattern": r"\S"}  # not blank, as Spec.check's strip()
     else:
-        schema = {"type": "array", "items": {"type": "number", **bounds}}
-        if spec.lengths:
-            schema["minItems"] = min(spec.lengths)
-            schema["maxItems"] = max(spec.lengths)
+        schema = _list_schema(spec)
     if spec.nullable:
         schema = {"anyOf": [schema, {"type": "null"}]}
     description = spec.doc + (f" [{spec.unit}]" if spec.unit else "")
     if spec.null_means:
         description += f"; null: {spec.null_means}"
     schema["description"] = description
+    if spec.unit:
+        schema["unit"] = spec.unit  # machine-readable; validators ignore unknown keywords
     if default is not MISSING:
         schema["default"] = default
     return schema
+
+
+def _results_schema() -> dict[str, Any]:
+    """``results``: what `clean_results` keeps (a record with a ``data`` object and
+    typed provenance, `PROVENANCE_TYPES`); a record the schema refuses is dropped on load."""
+    provenance = {
+        key: {"type": [_JSON_TYPES[types[0]], "null"]} for key, types in PROVENANCE_TYPES.items()
+    }
+    return {
+        "type": "object",
+        "description": "stored results, one entry per action, with their fingerprint",
+        "additionalProperties": {
+            "type": "object",
+            "required": ["data"],
+            "properties": {"data": {"type": "object"}, **provenance},
+        },
+        "default": {},
+    }
 
 
 def _block_schema(cls: type[Params]) -> dict[str, Any]:
     properties: dict[str, Any] = {}
     required: list[str] = []
     for f in dataclasses.fields(cls):  # type: ignore[arg-type]
+        if f.metadata.get("internal"):
+            continue
         default = field_default(cls, f.name)
         if "spec" in f.metadata:
             properties[f.name] = _spec_schema(f.metadata["spec"], default)
@@ -60,10 +106,7 @@ def _block_schema(cls: type[Params]) -> dict[str, Any]:
                 sub = {"anyOf": [sub, {"type": "null"}], "description": sub["description"]}
             properties[f.name] = sub
         else:
-            properties[f.name] = {
-                "type": "object",
-                "description": "stored results, one entry per action, with their fingerprint",
-            }
+            properties[f.name] = _results_schema()
         if default is MISSING:
             required.append(f.name)
     doc = (cls.__doc__ or "").strip().splitlines()[0]
@@ -75,17 +118,35 @@ def _block_schema(cls: type[Params]) -> dict[str, Any]:
     }
     if required:
         schema["required"] = required
-    conditions = getattr(cls, "schema_conditions", None)
-    if conditions is not None:  # keys required by the value of another (bridge.model)
-        schema |= conditions()
-    return schema
+    conditions = cls.schema_conditions()  # keys one value requires (bridge.model, ...)
+    if len(conditions) == 1:
+        schema |= conditions[0]
+    elif conditions:
+        schema["allOf"] = conditions
+    return _with_other_forms(cls, schema)
+
+
+def _with_other_forms(cls: type[Params], schema: dict[str, Any]) -> dict[str, Any]:
+    """The block's object schema, or it and the texts and list the block also takes."""
+    forms = [{"type": "string", "pattern": pattern} for pattern in cls.text_patterns]
+    listed = cls.list_spec()
+    if listed is not None:
+        forms.append(_list_schema(listed))
+    if not forms:
+        return schema
+    return {"anyOf": [schema, *forms], "description": schema["description"]}
 
 
 def json_schema() -> dict[str, Any]:
-    """The JSON Schema (draft 2020-12) of a session file."""
+    """The JSON Schema (draft 2020-12) of a session file of the current format version.
+
+    Each leaf key with a unit carries it as the keyword ``"unit"`` (``"m/s"``);
+    ``$id`` names the format version (`SCHEMA_ID`).
+    """
     schema = _block_schema(Session)
     return {
         "$schema": "https://json-schema.org/draft/2020-12/schema",
+        "$id": SCHEMA_ID.format(version=FORMAT_VERSION),
         "title": f"{FORMAT_NAME} version {FORMAT_VERSION}",
         **schema,
     }
@@ -110,6 +171,7 @@ def resolve_block_type(path: str) -> Spec | type[Params] | None:
 
 
 __all__ = [
+    "SCHEMA_ID",
     "json_schema",
     "resolve_block_type",
 ]

@@ -19,14 +19,15 @@ from core.session.actuator import Actuator
 from core.session.aerodynamics import Aero, Flaps
 from core.session.bridge import Bridge, Section
 from core.session.consistency import flap_problems
-from core.session.migration import migrate
+from core.session.migration import CURRENT_VERSION, migrate, newer_version_problem
 from core.session.operation import Envelope, Storm
 from core.session.settings import Analysis, Control, Simulation
-from core.session.spec import Params, block, format_number, is_valid_text, param, show_value
+from core.session.spec import Params, block, is_valid_text, param, show_value
 from core.session.wind import Buffeting, Wind
 
 FORMAT_NAME = "flaptui-session"
-FORMAT_VERSION = 2
+#: The format version this flaptui reads and writes (older ones are migrated on load).
+FORMAT_VERSION = CURRENT_VERSION
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -77,13 +78,7 @@ class Session(Params):
             version = data.get("version")
             newer = isinstance(version, int) and not isinstance(version, bool)
             if newer and version > FORMAT_VERSION:
-                problems.append(
-                    Problem(
-                        "version",
-                        f"format version {format_number(version)} is newer than this "
-                        f"flaptui reads ({FORMAT_VERSION}); upgrade flaptui",
-                    )
-                )
+                problems.append(newer_version_problem(version))
                 return None
             results = data.get("results", {})
             if not isinstance(results, dict):
@@ -97,7 +92,8 @@ class Session(Params):
 def validate(data: Any) -> Session:
     """Validate plain session data; raise `InputError` listing every problem.
 
-    Data of an earlier format version is migrated first (`migrate`), then
+    Data of an earlier format version is migrated first (`migrate`: a version
+    newer than `FORMAT_VERSION` is refused, "written by a newer flaptui"), then
     invalid stored results are dropped (`clean_results`); the warnings of both
     stay with the session (`load_warnings`).
     """
@@ -113,8 +109,13 @@ def validate(data: Any) -> Session:
 
 
 def load_warnings(session: Session) -> tuple[str, ...]:
-    """What `validate` dropped from the stored results of `session`, one line each."""
+    """What `validate` migrated and dropped from the stored results of `session`, one line each."""
     return getattr(session, "_warnings", ())
+
+
+def add_warnings(session: Session, earlier: list[str]) -> None:
+    """Put `earlier` warnings (a migration done before `validate`) first in `load_warnings`."""
+    object.__setattr__(session, "_warnings", (*earlier, *load_warnings(session)))
 
 
 # --------------------------------------------------------------------------
@@ -217,6 +218,7 @@ __all__ = [
     "FORMAT_VERSION",
     "PROVENANCE_TYPES",
     "Session",
+    "add_warnings",
     "clean_results",
     "load_warnings",
     "result_problem",

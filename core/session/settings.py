@@ -5,27 +5,57 @@ design and the time `Simulation`.
 
 from __future__ import annotations
 
+import dataclasses
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any, ClassVar
 
 from core.errors import Problem
 from core.session.operation import Schedule
-from core.session.spec import Params, block, format_number, param
+from core.session.spec import (
+    LIST_PATTERN,
+    MAX_RANGE_VALUES,
+    RANGE_PATTERN,
+    Params,
+    Spec,
+    block,
+    format_number,
+    list_numbers,
+    param,
+    range_parts,
+    show_value,
+)
+
+#: Most speeds a range gives or a list holds.
+MAX_SPEEDS = MAX_RANGE_VALUES
+#: The forms of a speeds value, as messages name them.
+SPEEDS_FORMS = "start:stop:step or a list of speeds like 60,65,70"
 
 
 @dataclass(frozen=True, kw_only=True)
 class SpeedRange(Params):
-    """An inclusive range of wind speeds, start:stop:step."""
+    """An inclusive range of wind speeds, start:stop:step, or a list of speeds.
+
+    A speeds block is written as the object ``{"start", "stop", "step"}``, as
+    the text ``"start:stop:step"`` (``"start:stop"``: step 1 m/s), as a list
+    ``[60, 65, 70]`` or as the text ``"60,65,70"``.  A list is kept (sorted,
+    without repeats) and saved as a list; ``start`` and ``stop`` are then its
+    lowest and highest speed and ``step`` is not used.
+    """
 
     path: ClassVar[str] = "analysis.speeds"
-    shorthand: ClassVar[str] = "start:stop:step (m/s)"
+    shorthand: ClassVar[str] = f"{SPEEDS_FORMS} (m/s)"
+    text_patterns: ClassVar[tuple[str, ...]] = (RANGE_PATTERN, LIST_PATTERN)
 
     start: float = param(0.0, kind="float", unit="m/s", doc="first wind speed", ge=0, le=1000)
     stop: float = param(100.0, kind="float", unit="m/s", doc="last wind speed", ge=0, le=1000)
     step: float = param(1.0, kind="float", unit="m/s", doc="speed step", gt=0, le=1000)
+    #: The speeds of a list (None: the range); not a key of its own (the block is the list).
+    listed: tuple[float, ...] | None = field(default=None, metadata={"internal": True})
 
     def cross_checks(self) -> list[Problem]:
+        if self.listed is not None:
+            return []
         if self.stop < self.start:
             return [
                 Problem(
@@ -34,35 +64,72 @@ class SpeedRange(Params):
                     f"got {format_number(self.stop)}",
                 )
             ]
-        if (self.stop - self.start) / self.step > 5000:
-            return [Problem(f"{self.path}.step", "gives more than 5000 speeds; use a larger step")]
+        if (self.stop - self.start) / self.step > MAX_SPEEDS:
+            return [
+                Problem(
+                    f"{self.path}.step", f"gives more than {MAX_SPEEDS} speeds; use a larger step"
+                )
+            ]
         return []
 
     @classmethod
+    def list_spec(cls) -> Spec:
+        """A list of speeds: each within ``start``'s bounds, 1 to `MAX_SPEEDS` of them."""
+        start = next(f for f in dataclasses.fields(cls) if f.name == "start").metadata["spec"]
+        return dataclasses.replace(
+            start, kind="floats", doc="wind speeds", min_items=1, max_items=MAX_SPEEDS
+        )
+
+    @classmethod
     def coerce(cls, raw: Any) -> Any:
-        return parse_speed_range(raw) if isinstance(raw, str | list | tuple) else raw
+        return parse_speeds(raw)
+
+    @classmethod
+    def from_dict(cls, data: Any, problems: list[Problem]) -> Any:
+        if isinstance(data, list | tuple):
+            speeds, error = cls.list_spec().check(list(data))
+            if error:
+                problems.append(Problem(cls.path, error))
+                return None
+            speeds = tuple(sorted(set(speeds)))
+            return cls(start=speeds[0], stop=speeds[-1], listed=speeds)
+        if not isinstance(data, dict):
+            problems.append(Problem(cls.path, f"must be {SPEEDS_FORMS}, got {show_value(data)}"))
+            return None
+        return super().from_dict(data, problems)
+
+    def to_dict(self) -> Any:
+        """The object ``{"start", "stop", "step"}``, or the list of speeds."""
+        return super().to_dict() if self.listed is None else list(self.listed)
 
     def values(self) -> list[float]:
-        """The speeds, stop included (to within a thousandth of a step)."""
+        """The speeds: the list's, or the range's, stop included (to 1e-3 of a step)."""
+        if self.listed is not None:
+            return list(self.listed)
         count = math.floor((self.stop - self.start) / self.step + 1e-3) + 1
         return [round(self.start + i * self.step, 10) for i in range(count)]
 
     def text(self) -> str:
+        """``start:stop:step``, or the list as ``60,65,70``."""
+        if self.listed is not None:
+            return ",".join(format_number(u) for u in self.listed)
         return f"{format_number(self.start)}:{format_number(self.stop)}:{format_number(self.step)}"
 
 
-def parse_speed_range(raw: Any) -> Any:
-    """``"0:100:1"`` or ``[0, 100, 1]`` into a speeds object (else unchanged)."""
-    parts = raw.split(":") if isinstance(raw, str) else list(raw)
-    if len(parts) == 2:
-        parts = [*parts, 1.0]
-    if len(parts) != 3:
-        return raw
-    try:
-        start, stop, step = (float(p) for p in parts)
-    except (TypeError, ValueError):
-        return raw
-    return {"start": start, "stop": stop, "step": step}
+def parse_speeds(raw: Any) -> Any:
+    """A speeds text as data: ``"0:100:1"`` the object, ``"60,65,70"`` a list of speeds.
+
+    Anything else is returned unchanged (a list is a list of speeds, a mapping
+    the object) for the block to check.  The texts follow `RANGE_PATTERN` and
+    `LIST_PATTERN`, the patterns the JSON Schema gives.
+    """
+    if not isinstance(raw, str):
+        return list(raw) if isinstance(raw, tuple) else raw
+    parts = range_parts(raw)
+    if parts is not None:
+        return dict(zip(("start", "stop", "step"), parts, strict=True))
+    numbers = list_numbers(raw)
+    return raw if numbers is None else numbers
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -160,6 +227,8 @@ class Control(Params):
         doc="flap counts compared by the flap-layout study",
         ge=1,
         le=2000,
+        min_items=1,
+        whole=True,  # kept as floats: the stored values (and fingerprints) stay as they were
     )
     trail_num: tuple[float, ...] | None = param(
         None,
@@ -167,6 +236,7 @@ class Control(Params):
         doc="user compensator beta_t = K_t(s) alpha: numerator, highest power first",
         ge=-1e15,
         le=1e15,
+        min_items=1,
         nullable=True,
         null_means="no user compensator",
     )
@@ -176,6 +246,7 @@ class Control(Params):
         doc="user compensator K_t(s): denominator, highest power first",
         ge=-1e15,
         le=1e15,
+        min_items=1,
         nullable=True,
         null_means="no user compensator",
     )
@@ -185,6 +256,7 @@ class Control(Params):
         doc="user compensator beta_l = K_l(s) alpha: numerator, highest power first",
         ge=-1e15,
         le=1e15,
+        min_items=1,
         nullable=True,
         null_means="no user compensator",
     )
@@ -194,29 +266,39 @@ class Control(Params):
         doc="user compensator K_l(s): denominator, highest power first",
         ge=-1e15,
         le=1e15,
+        min_items=1,
         nullable=True,
         null_means="no user compensator",
     )
 
     def cross_checks(self) -> list[Problem]:
-        problems = []
-        counts = self.layout_counts
-        if not counts:
-            problems.append(Problem(f"{self.path}.layout_counts", "give at least one flap count"))
-        elif any(not float(c).is_integer() for c in counts):
-            problems.append(
-                Problem(
-                    f"{self.path}.layout_counts",
-                    f"must be whole flap counts, got {[format_number(c) for c in counts]}",
-                )
-            )
         problem = compensator_problem(
-            {
-                f"{self.path}.{name}": getattr(self, name)
-                for name in ("trail_num", "trail_den", "lead_num", "lead_den")
-            }
+            {f"{self.path}.{name}": getattr(self, name) for name in COMPENSATOR_KEYS}
         )
-        return problems + ([problem] if problem else [])
+        return [problem] if problem else []
+
+    @classmethod
+    def schema_conditions(cls) -> list[dict[str, Any]]:
+        """`compensator_problem`'s rules a JSON Schema can state: all four or none, and
+        a denominator with a non-zero coefficient (every list at least one)."""
+        dens = {key: {"contains": {"not": {"const": 0}}} for key in COMPENSATOR_KEYS[1::2]}
+        return [
+            {"properties": dens},
+            *(
+                {
+                    "if": {"properties": {name: {"type": "array"}}, "required": [name]},
+                    "then": {
+                        "required": list(COMPENSATOR_KEYS),
+                        "properties": {key: {"type": "array"} for key in COMPENSATOR_KEYS},
+                    },
+                }
+                for name in COMPENSATOR_KEYS
+            ),
+        ]
+
+
+#: The four polynomials of a user compensator (``control.*``), in `compensator_problem`'s order.
+COMPENSATOR_KEYS = ("trail_num", "trail_den", "lead_num", "lead_den")
 
 
 def _trimmed(values: tuple[float, ...]) -> tuple[float, ...]:
@@ -277,6 +359,7 @@ class Simulation(Params):
         doc="wind speeds simulated",
         gt=0,
         le=1000,
+        min_items=1,
     )
     design: str = param(
         "fe",
@@ -304,8 +387,6 @@ class Simulation(Params):
 
     def cross_checks(self) -> list[Problem]:
         problems = []
-        if not self.speeds:
-            problems.append(Problem(f"{self.path}.speeds", "give at least one wind speed"))
         step = f"{self.path}.time_step"
         if self.time_step > self.duration:
             problems.append(
@@ -330,12 +411,15 @@ class Simulation(Params):
 
 
 __all__ = [
+    "COMPENSATOR_KEYS",
     "MAX_SIMULATION_STEPS",
+    "MAX_SPEEDS",
+    "SPEEDS_FORMS",
     "Analysis",
     "Control",
     "ControlSpeeds",
     "Simulation",
     "SpeedRange",
     "compensator_problem",
-    "parse_speed_range",
+    "parse_speeds",
 ]

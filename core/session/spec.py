@@ -16,6 +16,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
+import re
 from dataclasses import MISSING, dataclass, field
 from typing import Any, ClassVar
 
@@ -27,7 +28,11 @@ class Spec:
     """What one parameter may hold.
 
     ``kind`` is one of ``"float"``, ``"int"``, ``"bool"``, ``"choice"``,
-    ``"floats"`` (a list of numbers), ``"str"``.
+    ``"floats"`` (a list of numbers), ``"str"``.  A list (``"floats"``) may
+    be held to exact ``lengths``, at least ``min_items`` and at most
+    ``max_items`` items, ``whole`` numbers (flap counts) and ``unique`` items.
+    Each of these is a rule of `check` and a keyword of the JSON Schema
+    (`core.session.schema`): one declaration, one rule.
     """
 
     kind: str
@@ -41,6 +46,10 @@ class Spec:
     nullable: bool = False
     lengths: tuple[int, ...] = ()  # allowed list lengths for "floats"
     null_means: str = ""
+    min_items: int = 0
+    max_items: int | None = None
+    whole: bool = False  # each item of a "floats" list a whole number
+    unique: bool = False  # no two items of a "floats" list equal
 
     def range_text(self) -> str:
         """Human-readable allowed range, e.g. ``> 0`` or ``0 <= x < 1``."""
@@ -60,11 +69,44 @@ class Spec:
             if self.kind == "int":
                 text = f"integer {text}" if parts else "integer"
             if self.kind == "floats":
-                count = " or ".join(str(n) for n in self.lengths) if self.lengths else "any"
-                text = f"list of {count} numbers, each {text}"
+                text = f"list of {self._count_text()} {self._item_words()}, each {text}"
         if self.nullable:
             text += " or null"
         return text
+
+    def _count_text(self) -> str:
+        """How many items a list may hold, in words: ``1 or 3``, ``at least 2``, ``any``."""
+        if self.lengths:
+            return " or ".join(str(n) for n in self.lengths)
+        low = "one" if self.min_items == 1 else str(self.min_items)
+        if self.min_items and self.max_items is not None:
+            return f"{low} to {self.max_items}"
+        if self.min_items:
+            return f"at least {low}"
+        return f"at most {self.max_items}" if self.max_items is not None else "any"
+
+    def _item_words(self) -> str:
+        words = "whole numbers" if self.whole else "numbers"
+        if self._count_text().endswith(" one"):  # "at least one number"
+            words = words[:-1]
+        return f"distinct {words}" if self.unique else words
+
+    def _list_problem(self, values: list[Any]) -> str | None:
+        """What breaks the count, whole-number or distinctness rule of a list (None: nothing)."""
+        count = len(values)
+        if (
+            (self.lengths and count not in self.lengths)
+            or count < self.min_items
+            or (self.max_items is not None and count > self.max_items)
+        ):
+            return f"must be a {self.range_text()}, got {count} numbers"
+        if self.whole and any(not float(v).is_integer() for v in values):
+            shown = ", ".join(format_number(v) for v in values[:8])
+            return f"must be whole numbers ({self.range_text()}), got [{shown}]"
+        if self.unique and len(set(values)) != count:
+            shown = ", ".join(format_number(v) for v in values[:8])
+            return f"must be distinct, got {shown}"
+        return None
 
     def check(self, value: Any) -> tuple[Any, str | None]:
         """Return ``(converted value, None)`` or ``(None, error message)``."""
@@ -100,7 +142,8 @@ class Spec:
                 if error:
                     return None, f"must be a {self.range_text()}, got {show_value(item)}"
                 out.append(number)
-            return tuple(out), None
+            problem = self._list_problem(out)
+            return (None, problem) if problem else (tuple(out), None)
         return self._number(value)
 
     def _number(self, value: Any) -> tuple[Any, str | None]:
@@ -165,11 +208,13 @@ class Spec:
                     return json.loads(stripped)
                 except (ValueError, RecursionError):
                     return stripped
-            if stripped.count(":") == 2:
+            if range_parts(stripped) is not None:
                 return _range_values(stripped)
-            items = [s for s in stripped.split(",") if s.strip()]
-            try:
-                return [float(s) for s in items]
+            numbers = list_numbers(stripped)
+            if numbers is not None:
+                return numbers
+            try:  # "500,nan,500": numbers all the same, so the error can say "finite"
+                return [float(item) for item in stripped.split(",")]
             except ValueError:
                 return stripped
         return stripped
@@ -178,14 +223,33 @@ class Spec:
 #: Most values a ``start:stop:step`` text expands to (a list of numbers).
 MAX_RANGE_VALUES = 5000
 
+#: A number inside a text of numbers: digits, an optional fraction and exponent, an
+#: optional sign (its bound is then the key's to report), spaces around.
+_NUMBER = r"\s*[+-]?(?:\d+(?:\.\d*)?|\.\d+)(?:[eE][+-]?\d+)?\s*"
+#: ``start:stop:step`` (or ``start:stop``, step 1), e.g. ``40:80:2``.
+RANGE_PATTERN = rf"^{_NUMBER}:{_NUMBER}(?::{_NUMBER})?$"
+#: A comma list of numbers, e.g. ``60,65,70`` (one number alone: ``60``).
+LIST_PATTERN = rf"^{_NUMBER}(?:,{_NUMBER})*$"
+
+
+def range_parts(text: str) -> tuple[float, float, float] | None:
+    """``"40:80:2"`` as ``(40, 80, 2)``, ``"40:80"`` as ``(40, 80, 1)`` (`RANGE_PATTERN`);
+    None for any other text."""
+    if not re.match(RANGE_PATTERN, text):
+        return None
+    parts = [float(p) for p in text.split(":")]
+    return (parts[0], parts[1], parts[2] if len(parts) == 3 else 1.0)
+
+
+def list_numbers(text: str) -> list[float] | None:
+    """``"60,65,70"`` as ``[60, 65, 70]`` (`LIST_PATTERN`); None for any other text."""
+    return [float(p) for p in text.split(",")] if re.match(LIST_PATTERN, text) else None
+
 
 def _range_values(text: str) -> list[float] | str:
     """``"40:68:4"`` as ``[40, 44, ..., 68]`` (stop included); the text itself when it is
     not a finite, ascending range of at most `MAX_RANGE_VALUES` values (check() names it)."""
-    try:
-        start, stop, step = (float(part) for part in text.split(":"))
-    except ValueError:
-        return text
+    start, stop, step = range_parts(text) or (math.nan,) * 3
     if not all(math.isfinite(v) for v in (start, stop, step)) or step <= 0 or stop < start:
         return text
     count = math.floor((stop - start) / step + 1e-3) + 1
@@ -278,6 +342,9 @@ class Params:
     path: ClassVar[str] = ""
     #: Text form the block also accepts (``"start:stop:step"``), for messages.
     shorthand: ClassVar[str] = ""
+    #: Regular expressions of the texts the block also accepts (`coerce` turns them
+    #: into data); the JSON Schema offers each as a ``pattern``.
+    text_patterns: ClassVar[tuple[str, ...]] = ()
 
     def __post_init__(self) -> None:
         problems: list[Problem] = []
@@ -299,10 +366,24 @@ class Params:
         """Checks that involve several fields of this block (override)."""
         return []
 
+    @classmethod
+    def list_spec(cls) -> Spec | None:
+        """The `Spec` of a plain list the block also accepts instead of its object
+        (a list of speeds), or None; the JSON Schema offers it as an alternative."""
+        return None
+
+    @classmethod
+    def schema_conditions(cls) -> list[dict[str, Any]]:
+        """JSON Schema ``if``/``then`` conditions stating the `cross_checks` a schema
+        can state (keys one value requires); each is written next to its check."""
+        return []
+
     def to_dict(self) -> dict[str, Any]:
         """Plain JSON-ready dictionary (tuples become lists)."""
         out: dict[str, Any] = {}
         for f in dataclasses.fields(self):  # type: ignore[arg-type]
+            if f.metadata.get("internal"):
+                continue
             value = getattr(self, f.name)
             if isinstance(value, Params):
                 value = value.to_dict()
@@ -321,7 +402,8 @@ class Params:
             problems.append(Problem(cls.path, f"must be an object, got {show_value(data)}"))
             return None
         before = len(problems)
-        names = {f.name for f in dataclasses.fields(cls)}  # type: ignore[arg-type]
+        fields = [f for f in dataclasses.fields(cls) if not f.metadata.get("internal")]  # type: ignore[arg-type]
+        names = {f.name for f in fields}
         for key in data:
             if key not in names:
                 problems.append(
@@ -331,7 +413,7 @@ class Params:
                     )
                 )
         values: dict[str, Any] = {}
-        for f in dataclasses.fields(cls):  # type: ignore[arg-type]
+        for f in fields:
             path = join_key(cls.path, f.name)
             spec: Spec | None = f.metadata.get("spec")
             sub: type[Params] | None = f.metadata.get("block")
@@ -401,6 +483,9 @@ def field_default(cls: type[Params], name: str) -> Any:
 
 
 __all__ = [
+    "LIST_PATTERN",
+    "MAX_RANGE_VALUES",
+    "RANGE_PATTERN",
     "Params",
     "Spec",
     "block",
@@ -410,6 +495,8 @@ __all__ = [
     "format_number",
     "is_valid_text",
     "join_key",
+    "list_numbers",
     "param",
+    "range_parts",
     "show_value",
 ]

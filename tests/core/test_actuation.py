@@ -19,7 +19,7 @@ from scipy.optimize import linear_sum_assignment
 from core.errors import InputError
 from core.plant import actuator_response, build_plant, pade_coefficients
 from core.plant.actuation import pade_system, series
-from core.session import load_session, save_session, validate
+from core.session import FORMAT_VERSION, load_session, save_session, validate
 from core.session.session import load_warnings
 
 OMEGA = np.array([0.05, 0.3, 1.0, 3.0, 12.0])  # rad/s
@@ -136,14 +136,14 @@ def version_one(**actuator):
 def test_version_one_servo_is_migrated_to_the_same_servo(tmp_path):
     data = version_one(enabled=True, bandwidth_hz=1.5, damping=0.6)
     session = validate(data)
-    assert session.version == 2
+    assert session.version == FORMAT_VERSION
     assert (session.actuator.bandwidth_hz, session.actuator.damping) == (1.5, 0.6)
     assert any("flaps.actuator moved" in w for w in load_warnings(session))
     assert "actuator" in data["flaps"]  # the input data is not changed
-    # written back as version 2, which loads without a warning
+    # written back in the current format, which loads without a warning
     path = save_session(session, tmp_path / "migrated.json")
     saved = json.loads(path.read_text())
-    assert saved["version"] == 2 and "actuator" not in saved["flaps"]
+    assert saved["version"] == FORMAT_VERSION and "actuator" not in saved["flaps"]
     assert load_warnings(validate(saved)) == ()
 
 

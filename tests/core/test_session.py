@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import copy
 import json
 import math
 import os
@@ -198,6 +199,69 @@ def test_schema_and_reference_cover_every_key():
     table = reference_markdown()
     for key in field_specs(Session):
         assert f"`{key}`" in table
+
+
+def test_schema_names_its_version_and_units():
+    from jsonschema import Draft202012Validator
+
+    schema = json_schema()
+    Draft202012Validator.check_schema(schema)  # the extra "unit" keyword is allowed
+    assert schema["$schema"] == "https://json-schema.org/draft/2020-12/schema"
+    assert schema["$id"] == f"https://flaptui.example/schema/session-v{FORMAT_VERSION}.json"
+    bridge = schema["properties"]["bridge"]["properties"]
+    assert bridge["spans"]["unit"] == "m"
+    assert bridge["girder"]["anyOf"][0]["properties"]["E"]["unit"] == "Pa"
+    speeds = schema["properties"]["analysis"]["properties"]["speeds"]["anyOf"][0]
+    assert speeds["properties"]["step"]["unit"] == "m/s"
+    assert "unit" not in bridge["damping_ratio"]  # a ratio has no unit
+    units = {spec.unit for spec in field_specs(Session).values()} - {""}
+    assert {"m/s", "Hz", "kg/m", "deg", "s"} <= units
+
+
+@pytest.mark.parametrize(
+    ("text", "speeds"),
+    [
+        ("60:70:5", [60.0, 65.0, 70.0]),
+        ("60:62", [60.0, 61.0, 62.0]),
+        ("60,65,70", [60.0, 65.0, 70.0]),
+        (" 70, 60 ,65", [60.0, 65.0, 70.0]),
+        ("62.5", [62.5]),
+        ("[65, 60]", [60.0, 65.0]),
+        ('{"start": 60, "stop": 64, "step": 2}', [60.0, 62.0, 64.0]),
+    ],
+)
+def test_every_speeds_form_on_every_face(gb_data, text, speeds):
+    from core.session import speed_list
+
+    for key in ("analysis.speeds", "control.speeds", "buffeting.speeds"):
+        session = validate(apply_overrides(gb_data, [f"{key}={text}"]))
+        block = session.analysis if key.startswith("analysis") else getattr(session, key[:-7])
+        assert block.speeds.values() == speeds
+        again = validate(json.loads(json.dumps(session.to_dict())))  # saved and read back
+        assert again == session
+        assert speed_list(key, text if not text.startswith(("[", "{")) else json.loads(text)) == (
+            speeds
+        )
+
+
+@pytest.mark.parametrize("text", ["a:b:c", "60,,70", "60;65", "1_0:20:1", "nan:20:1", ""])
+def test_a_bad_speeds_text_names_both_forms(gb_data, text):
+    data = copy.deepcopy(gb_data)
+    data["control"] = {"speeds": text}
+    expected = "must be start:stop:step or a list of speeds like 60,65,70, got"
+    assert any(p.startswith(f"control.speeds: {expected}") for p in problems_of(data))
+    from core.session import speed_list
+
+    with pytest.raises(InputError, match=expected):
+        speed_list("control.speeds", text)
+
+
+def test_a_listed_speeds_block_saves_as_its_list_and_a_range_as_before(great_belt):
+    assert great_belt.to_dict()["analysis"]["speeds"] == {"start": 0.0, "stop": 100.0, "step": 1.0}
+    session = validate(apply_overrides(great_belt.to_dict(), ["control.speeds=65,60"]))
+    assert session.to_dict()["control"]["speeds"] == [60.0, 65.0]
+    assert (session.control.speeds.start, session.control.speeds.stop) == (60.0, 65.0)
+    assert session.control.speeds.text() == "60,65"
 
 
 def test_docs_hold_the_current_reference_table():

@@ -146,6 +146,26 @@ def test_recovery_copies_are_keyed_by_the_full_path(tmp_path):
     assert FlaptuiApp().recovery_path() != FlaptuiApp().recovery_path()  # untitled
 
 
+def test_config_and_cache_folders_follow_xdg_then_platformdirs(tmp_path, monkeypatch):
+    import platformdirs
+
+    from flaptui import files
+
+    # the conftest's XDG folders (a test's temporary folder) win
+    assert files.state_file() == tmp_path / "config" / "flaptui" / "state.json"
+    assert recovery_folder() == tmp_path / "cache" / "flaptui" / "recovery"
+    # unset (or empty): the platform's folders, e.g. macOS's
+    monkeypatch.delenv("XDG_CONFIG_HOME")
+    monkeypatch.setenv("XDG_CACHE_HOME", "")
+    mac = {"user_config_dir": "Library/Application Support", "user_cache_dir": "Library/Caches"}
+    for name, folder in mac.items():
+        monkeypatch.setattr(
+            platformdirs, name, lambda app, appauthor, f=folder: str(tmp_path / f / app)
+        )
+    assert files.state_file() == tmp_path / mac["user_config_dir"] / "flaptui" / "state.json"
+    assert recovery_folder() == tmp_path / mac["user_cache_dir"] / "flaptui" / "recovery"
+
+
 def newer_recovery(path: Path, sag: float) -> Path:
     """A recovery copy of `path` with an unsaved sag, written after the file."""
     data = json.loads(path.read_text())
