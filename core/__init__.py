@@ -28,20 +28,32 @@ stage              what it holds
                    the turbulent wind field
 `core.session`     the declared parameters, session files, validation
 base               `core.errors`, `core.progress`, `core.jsonsafe`,
-                   `core.version`, `core.atomic` (atomic file writes)
+                   `core.version`, `core.atomic` (atomic file writes),
+                   `core.result` (the results' repr and tables)
 =================  ==========================================================
 
 Units, signs and the feedback convention are in ``docs/conventions.md``.
 
-The names a script needs most are importable from here; they are loaded on
-first use (PEP 562), so ``import core`` costs nothing until then::
+The workflow of a notebook is importable from here (``docs/api.md`` is a
+worked example, run as a doctest); the names are loaded on first use
+(PEP 562), so ``import core`` loads neither numpy nor scipy::
 
     import core
-    core.circulation(0.2, "quartic")          # C(k) at i k, any approximation
-    core.section_loads(0.2, half_chord=15.5, rho=1.225, speed=60.0, trail_hinge=0.8)
-    controller, gamma, gamma_min = core.ncfsyn(plant, factor=1.1)
-    session, _ = core.load_session("great-belt")
-    result = core.run_job("stability", session)
+    session, path = core.load_session("great-belt")       # or a path; overrides
+    modes = core.run_modes(session)                        # ModesResult
+    stability = core.run_stability(session, speeds=[70, 72, 74])  # StabilityResult
+    plant = core.build_plant(session, 80.0)                # Plant at 80 m/s
+    P = plant.to_statespace()                              # control.StateSpace, named
+    K, gamma, gamma_min = core.ncfsyn(P, 1.1)              # u = K y (positive feedback)
+    designed = core.design_controller(session, 80.0, design="fe")
+    run = core.simulate(session, 80.0, duration=10.0)     # SimulationResult
+    buffeting = core.run_buffeting(session, speeds=[60])  # BuffetingResult
+    envelope = core.run_envelope(session, speeds=[70, 80])  # EnvelopeResult
+    result = core.run_job("stability", session)            # any action, as the CLI
+
+Every result has ``to_dict()`` (JSON-ready), a short ``repr``, and
+``tables()`` / ``to_frame()`` (a pandas DataFrame when pandas is installed;
+`core.result`).  A wrong argument raises `InputError` naming it.
 """
 
 from __future__ import annotations
@@ -53,21 +65,30 @@ from core.version import __version__
 
 #: Public name -> the package that defines it.
 _EXPORTS = {
-    "circulation": "core.aero",
-    "theodorsen": "core.aero",
-    "section_loads": "core.aero",
-    "ncfsyn": "core.control",
-    "robustness_index": "core.control",
+    # sessions and errors
     "load_session": "core.session",
     "validate": "core.session",
-    "run_job": "core.jobs",
-    "JOBS": "core.jobs",
+    "Session": "core.session",
+    "InputError": "core.errors",
+    "NumericalError": "core.errors",
+    # the stages, in the order of the workflow
     "run_modes": "core.structure",
     "run_stability": "core.stability",
     "build_plant": "core.plant",
+    "ncfsyn": "core.control",
+    "robustness_index": "core.control",
+    "design_controller": "core.control",
     "robust_sweep": "core.control",
     "simulate": "core.simulation",
     "run_buffeting": "core.buffeting",
+    "run_envelope": "core.envelope",
+    # every user action as the CLI and the app run it
+    "run_job": "core.jobs",
+    "JOBS": "core.jobs",
+    # aerodynamic building blocks
+    "circulation": "core.aero",
+    "theodorsen": "core.aero",
+    "section_loads": "core.aero",
 }
 
 __all__ = ["__version__", *sorted(_EXPORTS)]

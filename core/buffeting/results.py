@@ -9,13 +9,15 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from core.result import Result
+
 #: Frequencies kept per stored spectrum (plus every local peak): the plot's
 #: resolution, without megabytes of JSON in the session.
 STORED_POINTS = 160
 
 
 @dataclass(frozen=True, eq=False)
-class LoopStatistics:
+class LoopStatistics(Result):
     """One loop at one speed: RMS and peaks (m, rad; flaps in rad and rad/s)."""
 
     rms_heave: float
@@ -58,7 +60,7 @@ def _keep(f: NDArray, series: list[NDArray]) -> NDArray:
 
 
 @dataclass(frozen=True, eq=False)
-class BuffetingResult:
+class BuffetingResult(Result):
     """RMS and peak response over wind speed; ``None`` where a loop does not exist."""
 
     model: str
@@ -195,6 +197,10 @@ class BuffetingResult:
             "coefficients": self.coefficients,
             "notes": list(self.notes),
         }
+
+    def tables(self) -> dict[str, list[dict[str, Any]]]:
+        """``speeds``: `summary_rows`, one row per speed."""
+        return {"speeds": self.summary_rows()}
 
     def summary_rows(self) -> list[dict[str, Any]]:
         """One flat row per speed (the CSV): RMS and peaks of both loops."""

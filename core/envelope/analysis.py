@@ -72,6 +72,7 @@ from core.envelope.criteria import (
 from core.errors import InputError, NumericalError, Problem
 from core.plant import Plant
 from core.progress import Phases, Progress, check_cancel
+from core.result import SESSION_HINT, check_type
 from core.session import Envelope, Session, check_key
 
 #: Speeds assessed when neither the call nor ``envelope.speeds`` gives them.
@@ -281,6 +282,10 @@ def _check_speeds(speeds: Sequence[float] | None) -> list[float] | None:
     """Given speeds checked as ``envelope.speeds`` (> 0, strictly ascending)."""
     if speeds is None:
         return None
+    if isinstance(speeds, str) or not isinstance(speeds, Sequence | np.ndarray):
+        raise InputError(
+            Problem("envelope.speeds", f"must be a list of speeds (m/s), got {speeds!r:.60}")
+        )
     values = check_key("envelope.speeds", list(speeds))
     problems = Envelope(speeds=tuple(values)).cross_checks()
     if problems:
@@ -387,6 +392,7 @@ def run_envelope(
         ``cancel`` was set.
     """
     started = time.perf_counter()
+    check_type("session", session, Session, SESSION_HINT)
     check_design_choice(design)
     given = _check_speeds(speeds)
     if given is None and session.envelope.speeds is not None:

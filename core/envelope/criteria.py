@@ -45,6 +45,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from core.jsonsafe import finite_or_none
+from core.result import Result
 from core.session import Session
 
 #: The criteria in the order they are computed and reported.
@@ -203,7 +204,7 @@ def margin(limit: Limit, reading: Reading) -> float | None:
 
 
 @dataclass(frozen=True)
-class Criterion:
+class Criterion(Result):
     """One criterion along the assessed speeds: its `Limit` and one `Reading` per speed."""
 
     limit: Limit
@@ -259,7 +260,7 @@ def envelope_limit(speeds: list[float], criteria: dict[str, Criterion]) -> Verdi
 
 
 @dataclass(frozen=True)
-class EnvelopeResult:
+class EnvelopeResult(Result):
     """Every criterion along the mean wind speed and the envelope they give.
 
     Attributes
@@ -295,6 +296,8 @@ class EnvelopeResult:
     notes: list[str] = field(default_factory=list)
     timings: dict[str, float] = field(default_factory=dict)
 
+    repr_fields = ("speeds", "speed_limit", "limited_by", "open_loop_limit", "criteria", "notes")
+
     @property
     def speed_limit(self) -> float | None:
         return self.verdict.speed_limit
@@ -302,6 +305,20 @@ class EnvelopeResult:
     @property
     def limited_by(self) -> str:
         return self.verdict.limited_by
+
+    def tables(self) -> dict[str, list[dict[str, Any]]]:
+        """``criteria``: one row per speed and criterion (``speed, criterion, value,
+        limit, ok, margin, reason, unit``)."""
+        rows = []
+        for name, c in self.to_dict()["criteria"].items():
+            for i, speed in enumerate(self.speeds):
+                cells = {k: c[k][i] for k in ("values", "ok", "margin", "reasons")}
+                rows.append(
+                    {"speed": speed, "criterion": name, "value": cells["values"]}
+                    | {"limit": c["limit"], "ok": cells["ok"], "margin": cells["margin"]}
+                    | {"reason": cells["reasons"], "unit": c["unit"]}
+                )
+        return {"criteria": rows}
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready (every number finite or ``None``): ``kind, speeds, criteria,

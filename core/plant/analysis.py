@@ -9,11 +9,12 @@ import numpy as np
 
 from core.plant.build import build_plant
 from core.plant.statespace import channel_index
+from core.result import SESSION_HINT, Result, check_type
 from core.session import Session, check_key
 
 
 @dataclass(frozen=True)
-class PlantResult:
+class PlantResult(Result):
     """A control plant at one speed and the frequency response of one channel."""
 
     plant: dict[str, Any]
@@ -50,6 +51,7 @@ def run_plant(
     export
         Write A, B, C, D and the names to this ``.npz`` or ``.mat`` file.
     """
+    check_type("session", session, Session, SESSION_HINT)
     speed = (
         session.control.plant_speed if speed is None else check_key("control.plant_speed", speed)
     )

@@ -31,6 +31,7 @@ from core.plant.actuation import augment
 from core.plant.elements import ElementMap, FlappedElement, flapped_elements
 from core.plant.equations import PlantEquations, lag_filter, proper_form
 from core.plant.statespace import Plant
+from core.result import SESSION_HINT, check_type
 from core.session import Flaps, Session, check_field, key_spec
 from core.session.consistency import flap_width_problems
 from core.structure import deck_line
@@ -288,6 +289,7 @@ def build_plant(
         more flaps than main-span elements (``flaps.count``), or flap widths
         that leave no deck (``flaps.trail_width`` / ``flaps.lead_width``).
     """
+    check_type("session", session, Session, SESSION_HINT)
     eq, meta = plant_equations(session, speed, model=model, flaps=flaps)
     spec = _resolve_flaps(session, flaps)
     labels = meta["labels"]

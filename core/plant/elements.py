@@ -21,6 +21,7 @@ from numpy.typing import NDArray
 
 from core.aero import Basis
 from core.errors import InputError, Problem
+from core.result import Result
 from core.session import Flaps, Session, check_key, flap_count_problem
 from core.structure import (
     DOFS_PER_NODE,
@@ -36,7 +37,7 @@ from core.structure import (
 
 
 @dataclass(frozen=True)
-class FlappedElement:
+class FlappedElement(Result):
     """One deck element carrying a trailing and a leading flap.
 
     ``index`` is the element's index in the bridge mesh (0 = leftmost);
@@ -60,6 +61,13 @@ class FlappedElement:
         }
 
 
+def _indices(value: object) -> bool:
+    """Whether ``value`` is a list (or array) of integers, not a text."""
+    if isinstance(value, str | bytes) or not isinstance(value, Sequence | np.ndarray):
+        return False
+    return all(isinstance(i, numbers.Integral) and not isinstance(i, bool) for i in value)
+
+
 def flapped_elements(session: Session, flaps: Flaps | int | Sequence[int] | None = None):
     """The flapped elements of the bridge mesh: ``(indices, mesh, notes)``.
 
@@ -75,6 +83,14 @@ def flapped_elements(session: Session, flaps: Flaps | int | Sequence[int] | None
     notes: list[str] = []
     integer = isinstance(flaps, numbers.Integral) and not isinstance(flaps, bool)
     if flaps is not None and not (integer or isinstance(flaps, Flaps)):
+        if not _indices(flaps):  # a text is a sequence too: "3" is not element 3
+            raise InputError(
+                Problem(
+                    "flaps",
+                    "must be a flap count, a Flaps block or a list of element indices, "
+                    f"got {type(flaps).__name__} {flaps!r:.60}",
+                )
+            )
         chosen = sorted(int(i) for i in flaps)
         if not chosen:
             raise InputError(Problem("flaps", "the list of flapped elements is empty"))

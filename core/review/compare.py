@@ -17,6 +17,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
+from core.result import Result
 from core.session import (
     Session,
     bundled_path,
@@ -91,7 +92,7 @@ class Change:
 
 
 @dataclass(frozen=True)
-class SessionDiff:
+class SessionDiff(Result):
     """The parameters and the result headline numbers that differ."""
 
     parameters: list[Change]

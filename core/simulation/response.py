@@ -72,6 +72,7 @@ from core.control import (
 from core.errors import InputError, NumericalError, Problem
 from core.plant import Plant, build_plant, check_speed, plant_equations
 from core.progress import Phases, Progress, check_cancel
+from core.result import SESSION_HINT, check_type
 from core.session import MAX_SIMULATION_STEPS, Session, check_key
 from core.simulation.actuator import (
     DEVIATION_STEP_COST,
@@ -144,7 +145,7 @@ def _settings(
     the step must also fit the duration and give at most `MAX_SIMULATION_STEPS` steps,
     and with a delay or noise the actuator's march at most its internal steps.
     """
-    sim = session.simulation
+    sim = check_type("session", session, Session, SESSION_HINT).simulation
     d = sim.duration if duration is None else check_key("simulation.duration", duration)
     dt = sim.time_step if time_step is None else check_key("simulation.time_step", time_step)
     twist = sim.twist_deg if twist_deg is None else check_key("simulation.twist_deg", twist_deg)
@@ -465,10 +466,10 @@ def simulate(
     Cancelled
         ``cancel`` was set.
     """
+    d, dt, twist = _settings(session, duration, time_step, twist_deg)  # checks `session` first
     design = (
         session.simulation.design if design is None else check_key("simulation.design", design)
     )
-    d, dt, twist = _settings(session, duration, time_step, twist_deg)
     start = time.perf_counter()
     request = design_request(
         session,

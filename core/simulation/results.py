@@ -19,6 +19,7 @@ from numpy.typing import NDArray
 
 from core.control import DesignedController, closed_loop
 from core.plant import Plant
+from core.result import Result
 from core.session import Session
 from core.simulation.turbulence import GustForces, require_finite, rms_statistics, rms_window
 
@@ -33,7 +34,7 @@ SATURATION_BAND = 1e-3
 
 
 @dataclass(frozen=True, eq=False)
-class LoopHistory:
+class LoopHistory(Result):
     """Deck response of one loop at mid-span and one-third span.
 
     Attributes
@@ -79,7 +80,7 @@ def _list(values: NDArray[np.float64]) -> list[float]:
 
 
 @dataclass(frozen=True, eq=False)
-class SimulationResult:
+class SimulationResult(Result):
     """Open- and closed-loop histories at one wind speed.
 
     Attributes

@@ -58,6 +58,7 @@ from core.errors import InputError, Problem
 from core.jsonsafe import finite_or_none
 from core.plant import plant_equations, polynomial_plant
 from core.progress import Phases, Progress
+from core.result import Result
 from core.session import MAX_SIMULATION_STEPS, Session, check_key
 from core.session.checks import with_values
 from core.simulation.actuator import MAX_INTERNAL_STEPS, Limits, loop_rows
@@ -101,7 +102,7 @@ def _radius_guess(actuator) -> float:
 
 
 @dataclass(frozen=True, eq=False)
-class StormLoop:
+class StormLoop(Result):
     """One loop of the storm at the output steps (NaN after divergence).
 
     ``pitch_mid`` (rad, nose-up), ``heave_mid`` (m, positive down) at mid-span;
@@ -132,6 +133,9 @@ class StormLoop:
         finite = np.abs(self.pitch_mid[np.isfinite(self.pitch_mid)])
         return math.degrees(float(finite.max())) if finite.size else math.inf
 
+    def tables(self) -> dict[str, Any]:  # its series are `StormResult`'s tables
+        return {}
+
     def to_dict(self, index: NDArray[np.intp]) -> dict[str, Any]:
         """JSON-ready, the series at the output steps ``index``."""
         return {
@@ -153,7 +157,7 @@ def _series(values: NDArray[np.float64]) -> list[float | None]:
 
 
 @dataclass(frozen=True, eq=False)
-class StormResult:
+class StormResult(Result):
     """The storm's open and closed loops beside the mean wind and its estimate.
 
     ``time``, ``wind_mean`` (``U``, m/s), ``wind_estimate`` (``Uhat``, m/s) at every

@@ -30,7 +30,8 @@ from core.aero import (
     truncation_check,
 )
 from core.progress import Phases, Progress, check_cancel
-from core.session import Session
+from core.result import SESSION_HINT, Result, check_type, flat_row, named
+from core.session import Session, Spec, check_field, key_spec, speed_list
 from core.stability.pk import pk_flutter, static_divergence
 from core.stability.tracking import REAL_TOL, dominant_mode, nearest_branch, sweep
 from core.structure import deck_line
@@ -51,6 +52,9 @@ TRUNCATION_COST = 0.135
 #: Crossings the cross-check phase is sized for before the sweep finds them.
 EXPECTED_CROSSINGS = 2
 
+#: The ``model`` argument of `run_stability`: the choices of ``analysis.model``.
+_MODEL = key_spec("analysis.model")
+
 
 def speed_cost(states: int) -> float:
     """Estimated CPU cost (s) of one speed of the sweep of a model with `states` states."""
@@ -67,7 +71,7 @@ def sweep_cost(kind: str, states: int, speeds: int) -> float:
 
 
 @dataclass(frozen=True)
-class CriticalSpeed:
+class CriticalSpeed(Result):
     """One critical speed: where a complex pair (flutter) or a real eigenvalue
     (divergence) crosses into the right half plane; ``eigenvalue`` in 1/s as
     ``(real, imag)``."""
@@ -88,7 +92,7 @@ class CriticalSpeed:
 
 
 @dataclass(frozen=True)
-class StabilityResult:
+class StabilityResult(Result):
     """Stability along a wind-speed sweep (`flaptui stability`)."""
 
     model: str
@@ -117,6 +121,30 @@ class StabilityResult:
     def first(self, kind: str) -> CriticalSpeed | None:
         return next((c for c in self.critical if c.kind == kind), None)
 
+    def summary(self) -> dict[str, Any]:
+        """The ``repr``: model, states, speeds and the critical speeds in words."""
+        return {
+            "model": self.model,
+            "states": self.states,
+            "speeds": self.speeds,
+            "critical": [c.words() for c in self.critical],
+            "branches": self.branches,
+            "notes": self.notes,
+        }
+
+    def tables(self) -> dict[str, list[dict[str, Any]]]:
+        """``critical``: one row per critical speed; ``branches``: one row per branch
+        and speed (``label, speed, frequency_hz, damping_ratio, real, imag``)."""
+        columns = ("frequency_hz", "damping_ratio", "real", "imag")
+        return {
+            "critical": [flat_row(c) for c in self.to_dict()["critical"]],
+            "branches": [
+                {"label": b["label"], "speed": u} | {k: b[k][i] for k in columns}
+                for b in self.branches
+                for i, u in enumerate(b["speeds"])
+            ],
+        }
+
 
 def run_stability(
     session: Session,
@@ -141,7 +169,8 @@ def run_stability(
     theory
         ``"thin-aerofoil"`` or ``"flutter-derivatives"``; default ``aero.theory``.
     speeds
-        Wind speeds (m/s); default ``analysis.speeds``.
+        Wind speeds (m/s): a list or array, or ``"start:stop:step"``; default
+        ``analysis.speeds``.  Swept in ascending order.
     cross_check
         Also solve each critical speed by p-k with the exact ``C(k)`` (thin
         aerofoil) and, for the bridge, check the modal truncation against the
@@ -153,9 +182,21 @@ def run_stability(
     cancel
         Checked at every eigen-solve of the sweep and its refinements and
         before each cross-check (`core.errors.Cancelled`).
+
+    Raises
+    ------
+    InputError
+        Naming the argument: ``session`` not a `Session`; ``model``, ``theory``,
+        ``speeds`` (checked as ``analysis.speeds``) or ``cross_check`` of the
+        wrong type or value.
     """
-    model = model or session.analysis.model
-    speeds = speeds or session.analysis.speeds.values()
+    check_type("session", session, Session, SESSION_HINT)
+    model = session.analysis.model if model is None else check_field("model", _MODEL, model)
+    theory = None if theory is None else check_field("theory", key_spec("aero.theory"), theory)
+    with named("speeds", "analysis.speeds"):
+        given = session.analysis.speeds.values() if speeds is None else speeds
+        speeds = speed_list("analysis.speeds", given, name="speeds")
+    cross_check = check_field("cross_check", Spec(kind="bool"), cross_check)
     check_cancel(cancel)
     aero = aero_model(session, theory)
     section_info = None

@@ -10,7 +10,8 @@ from typing import Any
 import numpy as np
 
 from core.progress import Phases, Progress, check_cancel
-from core.session import Session
+from core.result import SESSION_HINT, Result, check_type
+from core.session import Session, check_field, key_spec
 from core.structure.assembly import assemble
 from core.structure.deck import modal_mesh, session_modal_model
 from core.structure.modes import (
@@ -27,7 +28,7 @@ SHAPE_COST = 7.5e-4
 
 
 @dataclass(frozen=True)
-class ModeInfo:
+class ModeInfo(Result):
     """One natural mode: 1-based ``index``, frequency (Hz), period (s), kind,
     symmetry, label (e.g. ``"T1 symmetric torsion"``) and nodal ``shape``."""
 
@@ -41,7 +42,7 @@ class ModeInfo:
 
 
 @dataclass(frozen=True)
-class ModesResult:
+class ModesResult(Result):
     """Natural modes of a bridge (`flaptui modes`).
 
     ``nodes_x`` are node positions (m); each mode's ``shape`` holds the nodal
@@ -105,7 +106,9 @@ def run_modes(
         Checked after the assembly, before each kind of mode and at each
         Lanczos step of a large one.
     """
-    count = count or session.analysis.mode_count
+    check_type("session", session, Session, SESSION_HINT)
+    spec = key_spec("analysis.mode_count")
+    count = session.analysis.mode_count if count is None else check_field("count", spec, count)
     check_cancel(cancel)
     if session.bridge.model == "modal":
         return _file_modes(session, count)

@@ -40,6 +40,7 @@ from numpy.typing import NDArray
 
 from core.atomic import write_atomic
 from core.errors import InputError, Problem
+from core.result import Result
 from core.structure.assembly import RV, L, T, V, assemble, hermite_mass, linear_mass
 from core.structure.modes import natural_modes, rayleigh_damping
 
@@ -67,7 +68,7 @@ _SYMMETRY = ("symmetric", "antisymmetric")
 
 
 @dataclass(frozen=True)
-class ModalMode:
+class ModalMode(Result):
     """One mode of a deck-line modal model (shapes at the nodes, shape (n_nodes,))."""
 
     label: str
@@ -83,7 +84,7 @@ class ModalMode:
 
 
 @dataclass(frozen=True)
-class ModalModel:
+class ModalModel(Result):
     """A deck-line modal model (see the module docstring and ``docs/modal-format.md``).
 
     Attributes

@@ -26,6 +26,7 @@ from pathlib import Path
 from typing import Any
 
 from core.errors import InputError, WriteFailed
+from core.result import Result
 from core.study.grid import Point
 from core.study.plan import plan_study
 from core.study.point import RETRY_KINDS
@@ -345,7 +346,7 @@ def _fsync_folder(folder: Path) -> None:
 
 
 @dataclass
-class StudyResult:
+class StudyResult(Result):
     """A study's records (`run_study`, `load_study`).
 
     Attributes
