@@ -58,12 +58,13 @@ from core.buffeting.frequency import (
 )
 from core.buffeting.loads import DistanceShapes, gust_spectra, load_spectra
 from core.buffeting.results import BuffetingResult, LoopStatistics
-from core.control import closed_loop, design_at, design_cost, design_request
+from core.control import GivenController, closed_loop, design_at, design_cost, design_request
 from core.errors import NumericalError
 from core.jsonsafe import finite_or_none
 from core.plant import actuator_response, plant_equations
 from core.progress import Phases, Progress, check_cancel
-from core.session import Session, check_key
+from core.result import SESSION_HINT, check_type, named
+from core.session import Session, check_key, speed_list
 from core.simulation import FLAP_LIMIT_DEG
 from core.simulation.deck import ModalDeck
 from core.structure import deck_line
@@ -303,6 +304,8 @@ def _flap_count(rows: list[dict[str, Any]]) -> int | None:
 def run_buffeting(
     session: Session,
     *,
+    speeds: Sequence[float] | str | None = None,
+    controller: GivenController | None = None,
     progress: Progress | None = None,
     cancel: threading.Event | None = None,
 ) -> BuffetingResult:
@@ -311,7 +314,8 @@ def run_buffeting(
     Everything comes from the session: ``wind``, ``aero`` (with
     ``aero.coefficients``), ``buffeting`` (model, speeds, closed loop, design,
     band, grid, peak duration), ``flaps`` and ``control`` (gamma factor,
-    reduction order) for the closed loop.
+    reduction order) for the closed loop.  ``speeds`` (m/s, a list or
+    ``"start:stop:step"``) replaces ``buffeting.speeds``; its errors name ``speeds``.
 
     Returns
     -------
@@ -328,13 +332,15 @@ def run_buffeting(
     Cancelled
         ``cancel`` was set (checked between speeds and inside each design).
     """
-    b = session.buffeting
-    speeds = [float(u) for u in b.speeds.values()]
+    b = check_type("session", session, Session, SESSION_HINT).buffeting
+    with named("speeds", "buffeting.speeds"):
+        given = b.speeds.values() if speeds is None else speeds
+        speeds = speed_list("buffeting.speeds", given, name="speeds", positive=True)
     m = BuffetingModel(session, b.model)
     request = None
     if b.closed_loop:
         design = "section" if b.model == "section" else check_key("buffeting.design", b.design)
-        request = design_request(session, design=design)
+        request = design_request(session, design=design, controller=controller)
     each_design = design_cost(session, request.design) if request else 0.0
     phases = Phases(
         progress,

@@ -30,6 +30,9 @@
 * `schedule` -- one controller for every wind speed: the central controllers in
   observer form, their gains interpolated, checked at frozen speeds
   (`design_schedule`, `ScheduledController`).
+* `controller_file` -- controller files: the ``.npz``/``.mat`` export of a
+  design and a controller designed elsewhere read back, matched to a plant
+  by signal name (`given_controller`, `GivenController`).
 * `assessment` -- the margins along the speed and the failures at one speed of
   a designed controller (`run_margins`, `run_faults`).
 
@@ -43,6 +46,13 @@ from core.control.compensators import (
     CompensatorResult,
     compensator_sweep,
     resolve_compensator,
+)
+from core.control.controller_file import (
+    FEEDBACK_SIGNS,
+    ControllerFile,
+    GivenController,
+    given_controller,
+    read_controller_file,
 )
 from core.control.coprime import gamma_min, ncf_riccati, ncfsyn, normalized_left_coprime
 from core.control.costs import design_cost, model_states, open_loop_cost, size_scale
@@ -84,8 +94,10 @@ __all__ = [
     "DESIGNS",
     "EXPORT_KINDS",
     "FEEDBACK",
+    "FEEDBACK_SIGNS",
     "Compensator",
     "CompensatorResult",
+    "ControllerFile",
     "DelayMargin",
     "DesignRequest",
     "DesignedController",
@@ -94,6 +106,7 @@ __all__ = [
     "FaultResult",
     "FaultsResult",
     "FrequencyResponse",
+    "GivenController",
     "LayoutResult",
     "LayoutRow",
     "LoopMargins",
@@ -122,6 +135,7 @@ __all__ = [
     "fault_cases",
     "gamma_min",
     "generalised_plant",
+    "given_controller",
     "hankel_singular_values",
     "hinf_norm",
     "layout_study",
@@ -137,6 +151,7 @@ __all__ = [
     "open_loop_cost",
     "open_loop_critical",
     "peak_gain",
+    "read_controller_file",
     "resolve_compensator",
     "resolve_speeds",
     "robust_sweep",

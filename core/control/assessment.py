@@ -31,6 +31,7 @@ from typing import Any
 
 import numpy as np
 
+from core.control.controller_file import GivenController
 from core.control.costs import design_cost, size_scale
 from core.control.design import DesignedController, design_at
 from core.control.faults import FaultResult, check_case_count, fault_cases
@@ -41,6 +42,7 @@ from core.errors import NumericalError
 from core.jsonsafe import finite_or_none
 from core.plant import Plant, build_plant, check_speed, pade_coefficients
 from core.progress import Phases, Progress, check_cancel
+from core.result import Result
 from core.session import Session
 
 #: Measured CPU cost (s) of the margins of one loop with a 144-state plant and
@@ -80,7 +82,7 @@ def pade_phase_error_deg(delay: float, order: int, omega: float | None) -> float
 
 
 @dataclass(frozen=True)
-class MarginsResult:
+class MarginsResult(Result):
     """The margins of the designed loop at every wind speed.
 
     Per-speed lists share the order of ``speeds``; ``None`` marks a loop that
@@ -218,6 +220,7 @@ def run_margins(
     coverage: float | None = None,
     gamma_factor: float | None = None,
     order: int | None = None,
+    controller: GivenController | None = None,
     progress: Progress | None = None,
     cancel: threading.Event | None = None,
 ) -> MarginsResult:
@@ -231,6 +234,9 @@ def run_margins(
         As `core.control.design_controller`; default the session's.
     speeds
         Wind speeds (m/s, > 0); default ``control.speeds``.
+    controller
+        A controller from a file (`core.control.controller_file`) assessed
+        instead of the design at every speed.
     progress
         ``progress(done, total, text)`` after each design and each margin
         (estimated CPU milliseconds).
@@ -255,6 +261,7 @@ def run_margins(
         coverage=coverage,
         gamma_factor=gamma_factor,
         order=order,
+        controller=controller,
     )
     values = resolve_speeds(session, speeds)
     each = design_cost(session, request.design, request.flaps.count)
@@ -270,7 +277,7 @@ def run_margins(
     design_s = margins_s = 0.0
     for i, speed in enumerate(values):
         check_cancel(cancel)
-        phases.report(f"speed {i}", 0, 1, f"{request.design} design at {speed:g} m/s")
+        phases.report(f"speed {i}", 0, 1, f"{request.title} at {speed:g} m/s")
         clock = time.perf_counter()
         designed = _design(session, request, speed, notes, cancel)
         design_s += time.perf_counter() - clock
@@ -281,6 +288,8 @@ def run_margins(
                 notes.append(f"{speed:g} m/s: the loop is not stabilised: no margins")
             continue
         flap_count = _flap_count(designed)
+        if request.controller is not None:  # the file, its matching and its speed
+            notes.extend(n for n in designed.notes if n not in notes)
         gammas.append(designed.active_gamma)
         check_cancel(cancel)
         phases.report(f"speed {i}", each, each + margin_cost, f"margins at {speed:g} m/s")
@@ -309,7 +318,7 @@ def run_margins(
 
 
 @dataclass(frozen=True)
-class FaultsResult:
+class FaultsResult(Result):
     """The failure cases of the designed loop at one speed, with the design they are of.
 
     ``result`` is `core.control.faults.FaultResult`; ``flap_x`` the mid-points
@@ -345,12 +354,14 @@ def run_faults(
     gamma_factor: float | None = None,
     order: int | None = None,
     double: bool = False,
+    controller: GivenController | None = None,
     progress: Progress | None = None,
     cancel: threading.Event | None = None,
 ) -> FaultsResult:
     """Every single (or, with ``double``, every double) failure of the loop designed at ``speed``.
 
-    Parameters as `run_margins`; ``speed`` in m/s (> 0).  The case count is
+    Parameters as `run_margins` (``controller``: a controller from a file
+    instead of the design); ``speed`` in m/s (> 0).  The case count is
     checked before the design (`core.control.faults.check_case_count`).
 
     Raises
@@ -369,13 +380,14 @@ def run_faults(
         coverage=coverage,
         gamma_factor=gamma_factor,
         order=order,
+        controller=controller,
     )
     speed = check_speed(speed)
     count = check_case_count(1 if request.design == "section" else request.flaps.count, double)
     cost = design_cost(session, request.design, request.flaps.count)
     cases_cost = (count + 1) * _scaled(session, FAULT_CASE_COST)
     phases = Phases(progress, [("design", cost), ("cases", cases_cost)])
-    phases.report("design", 0, 1, f"{request.design} design at {speed:g} m/s")
+    phases.report("design", 0, 1, f"{request.title} at {speed:g} m/s")
     clock = time.perf_counter()
     designed = design_at(session, request, speed, cancel=cancel, indices=False)
     design_s = time.perf_counter() - clock

@@ -28,11 +28,12 @@ from core.errors import InputError, Problem
 from core.plant import build_plant
 from core.progress import Progress
 from core.progress import check_cancel as _check_cancel
+from core.result import Result
 from core.session import Session
 
 
 @dataclass(frozen=True)
-class Compensator:
+class Compensator(Result):
     """A user low-order compensator ``beta_t = K_t(s) alpha``, ``beta_l = K_l(s) alpha``.
 
     Coefficients are polynomial coefficients in ``s`` (1/s), highest power
@@ -154,7 +155,7 @@ def has_compensator(session: Session) -> bool:
 
 
 @dataclass(frozen=True)
-class CompensatorResult:
+class CompensatorResult(Result):
     """Robustness index of a user compensator on the section plant along the speed.
 
     Attributes

@@ -25,6 +25,7 @@ pitch, rad), time in s.  Every algorithm is dense and O(n^3).
 from __future__ import annotations
 
 import math
+import numbers
 import threading
 import warnings
 
@@ -35,7 +36,8 @@ from numpy.typing import ArrayLike
 from slycot import sb02md
 
 from core.control.systems import SystemLike, as_abcd, continuous_ss
-from core.errors import InputError, NumericalError
+from core.errors import InputError, NumericalError, Problem
+from core.plant import Plant
 from core.progress import check_cancel
 
 _EPS = np.finfo(float).eps
@@ -291,7 +293,7 @@ def ncfsyn(
 
     Parameters
     ----------
-    plant : control.StateSpace or (A, B, C, D)
+    plant : control.StateSpace, core.plant.Plant or (A, B, C, D)
         Continuous-time plant with n states, m inputs, p outputs; ``D`` may
         be non-zero.  Must be stabilisable and detectable.
     factor : float, default 1.1
@@ -310,7 +312,12 @@ def ncfsyn(
     -------
     controller : control.StateSpace
         ``K`` with p inputs (measurements y) and m outputs (commands u), to
-        be connected as ``u = K y`` (positive feedback).
+        be connected as ``u = K y`` (positive feedback, as MATLAB's
+        ``ncfsyn``).  Its inputs carry the plant's output names and its
+        outputs the plant's input names (python-control's ``y[i]``, ``u[i]``
+        for raw matrices), its states ``xk1, xk2, ...``, so that
+        ``control.feedback(P, K, sign=+1)`` or ``control.interconnect``
+        connects it by name.
     gamma : float
         The level the controller is designed for, ``factor * gamma_min``: a
         guaranteed bound.  The achieved `core.control.robustness.robustness_index` is
@@ -323,14 +330,18 @@ def ncfsyn(
     Raises
     ------
     InputError
-        ``factor < 1`` or not finite, or an invalid plant.
+        Naming ``factor`` (not a number, ``< 1`` or not finite) or
+        ``plant`` (another type than a system, or an invalid one).
     NumericalError
         Riccati failure (plant not stabilisable/detectable), or an optimal
         controller with impulsive (improper) modes.
     """
+    if isinstance(factor, bool) or not isinstance(factor, numbers.Real):
+        raise InputError(Problem("factor", f"must be a number >= 1, got {factor!r}"))
     if not (math.isfinite(factor) and factor >= 1.0):
-        raise InputError(f"factor: must be >= 1, got {factor}")
-    A, B, C, D = as_abcd(plant)
+        raise InputError(Problem("factor", f"must be >= 1, got {factor}"))
+    A, B, C, D = as_abcd(plant, "plant")
+    inputs, outputs = _signal_names(plant, B.shape[1], C.shape[0])
     X, Z = ncf_riccati(A, B, C, D, cancel=cancel)
     g_min = _gamma_min_xz(X, Z)
     gamma = factor * g_min
@@ -338,7 +349,26 @@ def ncfsyn(
     E, Ad, Bd, Ck, Dk = _descriptor_central(A, B, C, D, X, Z, gamma)
     check_cancel(cancel)
     Ar, Br, Cr, Dr = _deflate_descriptor(E, Ad, Bd, Ck, Dk, rank_tol, force=factor == 1.0)
-    return continuous_ss(Ar, Br, Cr, Dr), gamma, g_min
+    controller = ct.ss(
+        Ar,
+        Br,
+        Cr,
+        Dr,
+        dt=0,
+        inputs=outputs,
+        outputs=inputs,
+        states=[f"xk{i + 1}" for i in range(Ar.shape[0])],
+    )
+    return controller, gamma, g_min
+
+
+def _signal_names(plant: SystemLike, m: int, p: int) -> tuple[list[str], list[str]]:
+    """The plant's ``(input names, output names)``; python-control's defaults for raw matrices."""
+    if isinstance(plant, Plant):
+        return list(plant.input_names), list(plant.output_names)
+    if isinstance(plant, ct.InputOutputSystem):
+        return list(plant.input_labels), list(plant.output_labels)
+    return [f"u[{i}]" for i in range(m)], [f"y[{i}]" for i in range(p)]
 
 
 def _descriptor_central(

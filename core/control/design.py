@@ -50,6 +50,12 @@ import numpy as np
 import scipy.linalg as sla
 from numpy.typing import NDArray
 
+from core.control.controller_file import (
+    EXPORT_KINDS,
+    EXPORT_SUFFIXES,
+    controller_arrays,
+    export_name,
+)
 from core.control.coprime import gamma_min, ncfsyn
 from core.control.reduction import ReductionReport, balanced_truncation
 from core.control.request import DesignRequest, design_request
@@ -58,8 +64,10 @@ from core.control.systems import SystemLike, as_abcd
 from core.errors import InputError, NumericalError, Problem
 from core.jsonsafe import finite_or_none as _finite
 from core.plant import Plant, build_plant, check_speed
+from core.plant.statespace import write_state_space
 from core.progress import check_cancel
-from core.session import Session, write_atomic_with
+from core.result import SESSION_HINT, Result, check_type
+from core.session import Session
 
 #: Text stored with every exported controller.
 FEEDBACK = "positive: u = K y"
@@ -86,17 +94,8 @@ def _named(system: SystemLike, plant: Plant) -> ct.StateSpace:
     )
 
 
-def _savez_atomic(path: Path, data: dict[str, Any]) -> Path:
-    """``np.savez`` to ``path`` atomically (temporary file, fsync, rename)."""
-    return write_atomic_with(path, lambda handle: np.savez(handle, **data))
-
-
-#: The files a design exports at each speed (the reduced controller only with a reduction).
-EXPORT_KINDS = ("plant", "controller", "controller_reduced")
-
-
 @dataclass(frozen=True, eq=False)
-class DesignedController:
+class DesignedController(Result):
     """A robust controller designed at one wind speed, and how well it does.
 
     Attributes
@@ -115,14 +114,16 @@ class DesignedController:
     gamma : float or None
         Achieved robustness index of ``controller`` on ``plant``; ``None``
         when the loop is not stable.
-    gamma_design : float
+    gamma_design : float or None
         The synthesis level ``factor * gamma_min`` of the synthesis plant (a
-        guaranteed bound there; for ``"diagonal"`` it is the section's).
+        guaranteed bound there; for ``"diagonal"`` it is the section's);
+        ``None`` for a controller from a file (nothing was synthesised).
     gamma_min : float or None
         Optimal index of ``plant`` (``None`` if its Riccati equations fail).
-    synthesis_gamma_min : float
+    synthesis_gamma_min : float or None
         Optimal index of the plant the controller was synthesised on (the
-        section for ``"section"`` and ``"diagonal"``).
+        section for ``"section"`` and ``"diagonal"``); ``None`` for a
+        controller from a file.
     factor : float
         ``gamma_factor`` used.
     reduced : control.StateSpace or None
@@ -141,6 +142,9 @@ class DesignedController:
     notes : tuple of str
     timings : dict
         Seconds spent in ``plant``, ``synthesis``, ``index``, ``reduction``.
+    controller_file : str or None
+        The file the controller was read from instead of being designed
+        (`core.control.controller_file.GivenController`), else ``None``.
     """
 
     speed: float
@@ -148,9 +152,9 @@ class DesignedController:
     plant: Plant
     controller: ct.StateSpace
     gamma: float | None
-    gamma_design: float
+    gamma_design: float | None
     gamma_min: float | None
-    synthesis_gamma_min: float
+    synthesis_gamma_min: float | None
     factor: float
     reduced: ct.StateSpace | None = None
     gamma_reduced: float | None = None
@@ -160,6 +164,7 @@ class DesignedController:
     element_controller: ct.StateSpace | None = None
     notes: tuple[str, ...] = ()
     timings: dict[str, float] = field(default_factory=dict)
+    controller_file: str | None = None
 
     @property
     def controller_order(self) -> int:
@@ -206,70 +211,56 @@ class DesignedController:
             "flapped_elements": [e.to_dict() for e in self.plant.flapped_elements],
             "notes": list(self.notes),
             "timings": {k: round(v, 4) for k, v in self.timings.items()},
+            "controller_file": self.controller_file,
         }
 
     @staticmethod
-    def export_name(kind: str, speed: float) -> str:
+    def export_name(kind: str, speed: float, suffix: str = ".npz") -> str:
         """The file `export` writes for ``kind`` (one of `EXPORT_KINDS`) at ``speed`` (m/s)."""
-        return f"{kind}_U{speed:g}.npz"
+        return export_name(kind, speed, suffix)
 
     def export(self, folder: str | os.PathLike[str]) -> list[Path]:
-        """Write ``plant_U{speed:g}.npz``, ``controller_U{speed:g}.npz`` (and
-        ``controller_reduced_U{speed:g}.npz`` with a reduction) into ``folder``.
+        """Write ``plant_U{speed:g}``, ``controller_U{speed:g}`` (and
+        ``controller_reduced_U{speed:g}`` with a reduction) into ``folder``,
+        each as ``.npz`` and ``.mat`` (`core.control.controller_file`).
 
         The folder is created if needed; every file is written atomically
         (temporary file in the same folder, then ``os.replace``).  Controller
         files hold ``A, B, C, D``, ``input_names`` (the pitches),
-        ``output_names`` (the flaps), ``state_names``, ``speed``, ``design``,
-        ``feedback = "positive: u = K y"`` and the gamma values that exist.
+        ``output_names`` (the flaps), ``state_names`` (in ``.mat`` also as
+        MATLAB's ``InputName``, ``OutputName``, ``StateName``), ``speed``
+        (m/s), ``design``, ``model``, ``feedback = "positive"`` with
+        ``feedback_law = "u = K y"`` and the gamma values that exist
+        (``gamma``, ``gamma_min``, ``gamma_design``, ``gamma_factor``).
         """
         target = Path(folder)
         if target.exists() and not target.is_dir():
             raise InputError(Problem("export_dir", f"{target} exists and is not a folder"))
         target.mkdir(parents=True, exist_ok=True)
-        name = self.export_name
-        written = [self.plant.export(target / name("plant", self.speed))]
-        written.append(
-            _savez_atomic(
-                target / name("controller", self.speed), self._arrays(self.controller, False)
-            )
-        )
-        if self.reduced is not None:
-            written.append(
-                _savez_atomic(
-                    target / name("controller_reduced", self.speed),
-                    self._arrays(self.reduced, True),
-                )
-            )
-        return written
-
-    def _arrays(self, system: ct.StateSpace, reduced: bool) -> dict[str, Any]:
-        A, B, C, D = as_abcd(system)
-        data: dict[str, Any] = {
-            "A": A,
-            "B": B,
-            "C": C,
-            "D": D,
-            "state_names": np.array([f"xk{i + 1}" for i in range(A.shape[0])], dtype=str),
-            "input_names": np.array(self.plant.output_names, dtype=str),
-            "output_names": np.array(self.plant.input_names, dtype=str),
-            "speed": np.array(self.speed),
-            "design": np.array(self.design),
-            "model": np.array(self.plant.model),
-            "feedback": np.array(FEEDBACK),
-            "gamma_factor": np.array(self.factor),
-            "gamma_design": np.array(self.gamma_design),
-        }
-        values = {
-            "gamma": self.gamma_reduced if reduced else self.gamma,
+        common = {
+            "speed": self.speed,
+            "design": self.design,
             "gamma_min": self.gamma_min,
+            "gamma_factor": self.factor,
+            "gamma_design": self.gamma_design,
+            "source": self.controller_file,  # left out when None, as every missing value
         }
-        for key, value in values.items():
-            if _finite(value) is not None:
-                data[key] = np.array(value)
-        if reduced and self.reduction is not None:
-            data["reduction_error_bound"] = np.array(self.reduction.error_bound)
-        return data
+        files = {
+            "plant": self.plant.arrays(),
+            "controller": controller_arrays(
+                self.controller, self.plant, common | {"gamma": self.gamma}
+            ),
+        }
+        if self.reduced is not None:
+            bound = None if self.reduction is None else self.reduction.error_bound
+            extra = {"gamma": self.gamma_reduced, "reduction_error_bound": bound}
+            reduced = controller_arrays(self.reduced, self.plant, common | extra)
+            files["controller_reduced"] = reduced
+        return [
+            write_state_space(target / export_name(kind, self.speed, suffix), data)
+            for kind, data in files.items()
+            for suffix in EXPORT_SUFFIXES
+        ]
 
 
 def reduction_summary(report: ReductionReport | None) -> dict[str, Any] | None:
@@ -353,7 +344,7 @@ def _plants(session: Session, request: DesignRequest, speed: float) -> tuple[Pla
         section = build_plant(session, speed, model="section", flaps=request.flaps)
         return section, section
     bridge = build_plant(session, speed, model="fe", flaps=request.flaps)
-    if request.design == "fe":
+    if request.design == "fe" or request.controller is not None:
         return bridge, bridge
     return bridge, build_plant(session, speed, model="section", flaps=request.flaps)
 
@@ -389,6 +380,21 @@ def _controllers(
     return _Controllers(full, _named(_diagonal(small, k), plant), report, small)
 
 
+def _given(plant: Plant, request: DesignRequest, notes: list[str]) -> _Controllers:
+    """The request's controller from a file, matched to ``plant`` (`GivenController.for_plant`)."""
+    given = request.controller
+    assert given is not None
+    full, found = given.for_plant(plant)
+    notes.append(
+        f"controller from {given.name} ({given.feedback} feedback) instead of the "
+        f"{request.design} design"
+    )
+    notes.extend(found)
+    if request.order is not None:
+        notes.append(f"control.order: not applied to the controller from {given.name}")
+    return _Controllers(full, None, None, None)
+
+
 def _plant_gamma_min(
     plant: Plant, notes: list[str], cancel: threading.Event | None = None
 ) -> float | None:
@@ -415,6 +421,11 @@ def design_at(
     need the controller and check the loop themselves (the buffeting
     analysis).
 
+    With ``request.controller`` (a controller from a file) nothing is
+    synthesised: the file's controller, matched to the plant of the
+    request's design, is the design's (``gamma_design`` and
+    ``synthesis_gamma_min`` ``None``, no reduction).
+
     As `design_controller` without the validation; raises `NumericalError`
     when the synthesis has no solution at this speed.  ``cancel`` is checked
     between the steps (plant, each Riccati equation, reduction, each index):
@@ -428,13 +439,18 @@ def design_at(
     timings = {"plant": time.perf_counter() - clock}
 
     clock = time.perf_counter()
-    raw, gamma_design, synth_gmin = _synthesise(synthesis_plant, request.factor, cancel)
-    timings["synthesis"] = time.perf_counter() - clock
-
-    check_cancel(cancel)
-    clock = time.perf_counter()
-    made = _controllers(raw, plant, request, notes)
-    timings["reduction"] = time.perf_counter() - clock
+    gamma_design: float | None
+    synth_gmin: float | None
+    if request.controller is None:
+        raw, gamma_design, synth_gmin = _synthesise(synthesis_plant, request.factor, cancel)
+        timings["synthesis"] = time.perf_counter() - clock
+        check_cancel(cancel)
+        clock = time.perf_counter()
+        made = _controllers(raw, plant, request, notes)
+        timings["reduction"] = time.perf_counter() - clock
+    else:
+        made, gamma_design, synth_gmin = _given(plant, request, notes), None, None
+        timings["synthesis"] = time.perf_counter() - clock
 
     clock = time.perf_counter()
     gamma = gamma_reduced = open_loop = None
@@ -451,7 +467,7 @@ def design_at(
             gamma_reduced = plant_index(plant, made.reduced, cancel)
             if gamma_reduced is None:
                 notes.append(f"{speed:g} m/s: the reduced controller does not stabilise the plant")
-        if plant is not synthesis_plant:
+        if g_min is None:
             g_min = _plant_gamma_min(plant, notes, cancel)
         open_loop = open_loop_index(plant, cancel)
     timings["index"] = time.perf_counter() - clock
@@ -461,9 +477,9 @@ def design_at(
         plant=plant,
         controller=made.full,
         gamma=gamma,
-        gamma_design=float(gamma_design),
+        gamma_design=_finite(gamma_design),
         gamma_min=_finite(g_min),
-        synthesis_gamma_min=float(synth_gmin),
+        synthesis_gamma_min=_finite(synth_gmin),
         factor=request.factor,
         reduced=made.reduced,
         gamma_reduced=gamma_reduced,
@@ -473,6 +489,7 @@ def design_at(
         element_controller=made.element,
         notes=tuple(notes),
         timings=timings,
+        controller_file=None if request.controller is None else request.controller.path,
     )
 
 
@@ -524,6 +541,7 @@ def design_controller(
     NumericalError
         The synthesis has no solution at this speed (Riccati failure).
     """
+    check_type("session", session, Session, SESSION_HINT)
     request = design_request(
         session,
         design=design,

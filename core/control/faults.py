@@ -72,6 +72,7 @@ from core.errors import InputError, NumericalError, Problem
 from core.jsonsafe import finite_or_none
 from core.plant import Plant
 from core.progress import Progress, check_cancel
+from core.result import Result
 
 #: Most failure cases one analysis computes.  ``k`` flaps have ``2k (2k - 1) / 2`` double
 #: failures: 231 for 11, 703 for 19, 1035 for 23 (refused); 0.07 s each (2400 m, 288 states).
@@ -89,7 +90,7 @@ _REFINE_WITHIN = 0.9
 
 
 @dataclass(frozen=True)
-class FaultCase:
+class FaultCase(Result):
     """One failed (or the nominal) loop.
 
     Attributes
@@ -136,7 +137,7 @@ class FaultCase:
 
 
 @dataclass(frozen=True)
-class OpenLoop:
+class OpenLoop(Result):
     """The plant without control (``K = 0``).
 
     Attributes
@@ -163,7 +164,7 @@ class OpenLoop:
 
 
 @dataclass(frozen=True)
-class FaultResult:
+class FaultResult(Result):
     """Every failure case of one designed loop at one wind speed.
 
     Attributes

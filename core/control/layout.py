@@ -19,12 +19,13 @@ from core.control.sweep import sweep_designs
 from core.errors import InputError, Problem
 from core.progress import Phases, Progress
 from core.progress import check_cancel as _check_cancel
+from core.result import Result
 from core.session import Session, check_key
 from core.structure import deck_line
 
 
 @dataclass(frozen=True)
-class LayoutRow:
+class LayoutRow(Result):
     """One flap layout of a layout study.
 
     Attributes
@@ -101,7 +102,7 @@ def limit_speed(
 
 
 @dataclass(frozen=True)
-class LayoutResult:
+class LayoutResult(Result):
     """Robustness against wind speed for several flap layouts (paper Fig. 16c).
 
     Attributes

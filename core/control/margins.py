@@ -55,6 +55,7 @@ from core.control.robustness import _is_stable, closed_loop
 from core.control.systems import SystemLike, as_abcd
 from core.errors import InputError, NumericalError, Problem
 from core.jsonsafe import finite_or_none
+from core.result import Result
 
 #: Where the disk margin breaks the loop.
 SIDES = ("input", "output")
@@ -67,7 +68,7 @@ _GOLD = (math.sqrt(5.0) - 1.0) / 2.0
 
 
 @dataclass(frozen=True)
-class DelayMargin:
+class DelayMargin(Result):
     """The largest delay common to all loop channels that keeps the loop stable.
 
     Attributes
@@ -121,7 +122,7 @@ class DelayMargin:
 
 
 @dataclass(frozen=True)
-class DiskMargin:
+class DiskMargin(Result):
     """The symmetric (skew 0) multiloop disk margin at the plant input or output.
 
     Attributes
@@ -202,7 +203,7 @@ _PREFIXED = {
 
 
 @dataclass(frozen=True)
-class LoopMargins:
+class LoopMargins(Result):
     """The delay margin and the disk margin of one loop."""
 
     delay: DelayMargin

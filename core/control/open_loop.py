@@ -14,6 +14,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from core.progress import Progress
+from core.result import Result
 from core.session import Flaps, Session
 from core.stability import run_stability
 
@@ -28,7 +29,7 @@ def open_loop_speeds(stop: float) -> list[float]:
 
 
 @dataclass(frozen=True)
-class OpenLoopCritical:
+class OpenLoopCritical(Result):
     """Open-loop critical speeds of one model (`core.stability.run_stability`).
 
     Attributes

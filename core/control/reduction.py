@@ -33,6 +33,7 @@ from slycot import sb03od
 from core.control.robustness import hinf_norm
 from core.control.systems import SystemLike, as_abcd, as_statespace
 from core.errors import InputError, NumericalError
+from core.result import Result
 
 _EPS = np.finfo(float).eps
 
@@ -48,7 +49,7 @@ DEFAULT_HSV_TOL = 1e-12
 
 
 @dataclass(frozen=True)
-class ReductionReport:
+class ReductionReport(Result):
     """What a balanced truncation kept and what it cost.
 
     Attributes

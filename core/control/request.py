@@ -16,8 +16,10 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
+from core.control.controller_file import GivenController
 from core.errors import InputError, Problem
 from core.plant import flapped_elements
+from core.result import Result
 from core.session import Flaps, Session, check_key, key_spec, speed_list
 
 #: The designs: where the controller is synthesised and how it is applied
@@ -26,7 +28,7 @@ DESIGNS: tuple[str, ...] = key_spec("control.design").choices
 
 
 @dataclass(frozen=True)
-class DesignRequest:
+class DesignRequest(Result):
     """A validated design request (what `design_controller` needs besides the speed).
 
     Attributes
@@ -41,12 +43,25 @@ class DesignRequest:
     order : int or None
         Reduced controller order (per-element compensator for ``"diagonal"``),
         ``None`` for no reduction.
+    controller : GivenController or None
+        A controller from a file that replaces the synthesis
+        (`core.control.controller_file`); the design then only chooses the
+        plant it is closed around (the section for ``"section"``, the bridge
+        otherwise), and ``factor`` and ``order`` are not used.
     """
 
     design: str
     flaps: Flaps
     factor: float
     order: int | None
+    controller: GivenController | None = None
+
+    @property
+    def title(self) -> str:
+        """The controller in words: ``"fe design"`` or ``"controller K.mat"``."""
+        if self.controller is None:
+            return f"{self.design} design"
+        return f"controller {self.controller.name}"
 
     @property
     def model(self) -> str:
@@ -60,6 +75,7 @@ class DesignRequest:
             "gamma_factor": self.factor,
             "order": self.order,
             "flaps": {"count": self.flaps.count, "coverage": self.flaps.coverage},
+            "controller": None if self.controller is None else self.controller.to_dict(),
         }
 
 
@@ -83,6 +99,7 @@ def design_request(
     coverage: float | None = None,
     gamma_factor: float | None = None,
     order: int | None = None,
+    controller: GivenController | None = None,
 ) -> DesignRequest:
     """Resolve a design request against the session's ``control`` and ``flaps`` blocks.
 
@@ -92,7 +109,9 @@ def design_request(
     accepts: ``gamma_factor`` in ``[1, 100]``, ``order`` an integer ``>= 1``,
     ``flaps`` an integer ``>= 1``, ``coverage`` in ``(0, 1]``.  The controller
     is not reduced when the resolved order is ``None`` (``control.order``
-    null); ``order=0`` is an error, not "no reduction".
+    null); ``order=0`` is an error, not "no reduction".  ``controller`` (a
+    controller from a file, `core.control.controller_file.given_controller`)
+    replaces the synthesis.
 
     Raises
     ------
@@ -111,7 +130,9 @@ def design_request(
     spec = _flaps_block(session, flaps, coverage)
     if design != "section":
         flapped_elements(session, spec)  # too many flaps: InputError naming flaps.count
-    return DesignRequest(design=design, flaps=spec, factor=float(factor), order=order)
+    return DesignRequest(
+        design=design, flaps=spec, factor=float(factor), order=order, controller=controller
+    )
 
 
 def resolve_speeds(

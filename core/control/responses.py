@@ -23,6 +23,7 @@ from core.control.design import FEEDBACK, DesignedController
 from core.control.systems import SystemLike, as_abcd
 from core.errors import InputError, Problem
 from core.plant import channel_index, state_space_response
+from core.result import Result
 
 
 def _controller_system(controller: DesignedController | SystemLike) -> ct.StateSpace:
@@ -63,7 +64,7 @@ def default_pairs(system: ct.StateSpace) -> list[tuple[str, str]]:
 
 
 @dataclass(frozen=True)
-class FrequencyResponse:
+class FrequencyResponse(Result):
     """Selected entries of a controller's frequency response.
 
     Attributes
@@ -136,7 +137,7 @@ def controller_frequency_response(
 
 
 @dataclass(frozen=True)
-class MagnitudeMap:
+class MagnitudeMap(Result):
     """Largest gain of every controller entry over a frequency grid (paper Fig. 18).
 
     Attributes

@@ -26,6 +26,7 @@ from slycot import ab13dd
 from core.control.systems import SystemLike, as_abcd, continuous_ss
 from core.errors import InputError, NumericalError
 from core.progress import check_cancel
+from core.result import Result
 
 _EPS = np.finfo(float).eps
 
@@ -180,7 +181,7 @@ def robustness_index(
 
 
 @dataclass(frozen=True)
-class RobustnessBlocks:
+class RobustnessBlocks(Result):
     """Infinity norms of the four blocks of ``[K; I] S [P  I]``, ``S = (I - P K)^-1``.
 
     All are ``inf`` when the loop is unstable or ill-posed.

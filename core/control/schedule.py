@@ -53,6 +53,7 @@ from core.errors import InputError, NumericalError, Problem
 from core.jsonsafe import finite_or_none
 from core.plant import PolynomialPlant, polynomial_plant
 from core.progress import Phases, Progress, check_cancel
+from core.result import Result
 from core.session import Session, with_values
 
 #: Fraction of the open-loop flutter (or divergence) speed below which the
@@ -92,7 +93,7 @@ class ObserverGains:
 
 
 @dataclass(frozen=True)
-class FrozenCheck:
+class FrozenCheck(Result):
     """The scheduled controller frozen at one speed, on the plant at that speed.
 
     ``stable``: the loop's poles (the two separation spectra); ``max_real``
@@ -186,7 +187,7 @@ def separation_spectra(
 
 
 @dataclass(frozen=True, eq=False)
-class ScheduledController:
+class ScheduledController(Result):
     """The observer-form designs along the speed and their interpolation.
 
     Attributes

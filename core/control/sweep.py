@@ -19,6 +19,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from core.control.compensators import compensator_sweep, has_compensator, resolve_compensator
+from core.control.controller_file import GivenController
 from core.control.costs import design_cost, open_loop_cost
 from core.control.design import (
     FEEDBACK,
@@ -32,11 +33,12 @@ from core.control.request import DesignRequest, design_request, resolve_speeds
 from core.errors import NumericalError
 from core.progress import Phases, Progress
 from core.progress import check_cancel as _check_cancel
+from core.result import Result
 from core.session import Session
 
 
 @dataclass(frozen=True)
-class RobustResult:
+class RobustResult(Result):
     """Robust designs along the wind speed (paper Figs 15a and 16).
 
     Per-speed lists share the order of ``speeds``; ``None`` marks "no
@@ -84,6 +86,9 @@ class RobustResult:
         ``synthesis_s``, ``index_s``, ``reduction_s``.
     exported : list of str
         Files written to ``export_dir``.
+    controller_file : str or None
+        The file of a controller evaluated instead of the design
+        (``robust_sweep(controller=...)``); ``gamma_design`` is then ``None``.
     """
 
     design: str
@@ -108,6 +113,7 @@ class RobustResult:
     timings: dict[str, Any] = field(default_factory=dict)
     exported: list[str] = field(default_factory=list)
     compensator: dict[str, Any] | None = None
+    controller_file: str | None = None
 
     @property
     def effective_gamma(self) -> list[float | None]:
@@ -139,6 +145,7 @@ class RobustResult:
             "notes": self.notes,
             "timings": self.timings,
             "exported": self.exported,
+            "controller_file": self.controller_file,
         }
 
 
@@ -152,6 +159,7 @@ def robust_sweep(
     gamma_factor: float | None = None,
     order: int | None = None,
     export_dir: str | os.PathLike[str] | None = None,
+    controller: GivenController | None = None,
     progress: Progress | None = None,
     cancel: threading.Event | None = None,
 ) -> RobustResult:
@@ -176,7 +184,12 @@ def robust_sweep(
         Balanced-truncation order (>= 1); default ``control.order``.
     export_dir
         Folder (created) for ``plant_U{speed:g}.npz`` and
-        ``controller_U{speed:g}.npz`` (+ ``controller_reduced_...``) per speed.
+        ``controller_U{speed:g}.npz`` (+ ``controller_reduced_...``) per
+        speed, each also as ``.mat``.
+    controller
+        A controller from a file (`core.control.controller_file`) evaluated
+        at every speed instead of the design: its achieved index on each
+        speed's plant (``None`` where it does not stabilise the loop).
     progress
         ``progress(done, total, text)`` through the open-loop stability sweep,
         after every design and through the compensator's sweep; ``total`` is
@@ -203,6 +216,7 @@ def robust_sweep(
         coverage=coverage,
         gamma_factor=gamma_factor,
         order=order,
+        controller=controller,
     )
     values = resolve_speeds(session, speeds)
     compensator = has_compensator(session) and request.design == "section"
@@ -336,7 +350,7 @@ def sweep_designs(
         cols.per_speed.append(round(time.perf_counter() - clock, 4))
         if progress:
             g = None if d is None else d.active_gamma
-            text = f"{request.design} design at {speed:g} m/s: gamma {gamma_text(g)}"
+            text = f"{request.title} at {speed:g} m/s: gamma {gamma_text(g)}"
             progress(i + 1, len(speeds), text)
     reduced = request.order is not None
     return RobustResult(
@@ -365,6 +379,7 @@ def sweep_designs(
             **{k: round(v, 4) for k, v in sums.items()},
         },
         exported=exported,
+        controller_file=None if request.controller is None else request.controller.path,
     )
 
 

@@ -7,7 +7,8 @@
 
 Both design the controller as the robust design does (``control.design``,
 the flaps, ``control.gamma_factor``, ``control.order``), on the plant with
-the session's actuator (``docs/method-actuator.md``).
+the session's actuator (``docs/method-actuator.md``), or take it from a
+file (``controller``, ``feedback``: `core.jobs.control.ControllerChoices`).
 """
 
 from __future__ import annotations
@@ -15,14 +16,14 @@ from __future__ import annotations
 import threading
 from dataclasses import dataclass
 
-from core.jobs.control import DesignChoices, design_arguments
+from core.jobs.control import ControllerChoices, design_arguments, given_of
 from core.jobs.request import option
 from core.progress import Progress
 from core.session import Session, Spec
 
 
 @dataclass(frozen=True, kw_only=True)
-class MarginsRequest(DesignChoices):
+class MarginsRequest(ControllerChoices):
     """Delay and disk margins of the designed loop against wind speed (`flaptui margins`)."""
 
     design: str | None = option(key="control.design", doc="controller design")
@@ -30,7 +31,7 @@ class MarginsRequest(DesignChoices):
 
 
 @dataclass(frozen=True, kw_only=True)
-class FaultsRequest(DesignChoices):
+class FaultsRequest(ControllerChoices):
     """Single (or double) flap and sensor failures at one speed (`flaptui faults`)."""
 
     design: str | None = option(key="control.design", doc="controller design")
@@ -47,10 +48,12 @@ def margins(
     """The margins along ``control.speeds``; returns a `core.control.MarginsResult`."""
     from core.control import run_margins
 
-    s = request.resolve(session).session
+    resolved = request.resolve(session)
+    s = resolved.session
     return run_margins(
         s,
         speeds=s.control.speeds.values(),
+        controller=given_of(resolved),
         progress=progress,
         cancel=cancel,
         **design_arguments(s, s.control.design, request),
@@ -72,6 +75,7 @@ def faults(
         s,
         s.control.plant_speed,
         double=bool(resolved.options["double"]),
+        controller=given_of(resolved),
         progress=progress,
         cancel=cancel,
         **design_arguments(s, s.control.design, request),

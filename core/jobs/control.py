@@ -14,14 +14,18 @@ from __future__ import annotations
 import threading
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from core.errors import InputError, Problem
-from core.jobs.request import Request, option
+from core.jobs.request import Request, Resolved, option
 from core.progress import Phases, Progress, check_cancel
-from core.session import Session, Spec
+from core.result import Result
+from core.session import Session, Spec, check_outputs_in
+
+if TYPE_CHECKING:
+    from core.control import GivenController
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -60,8 +64,47 @@ def flap_arguments(s: Session, request: DesignChoices) -> dict[str, Any]:
     return out
 
 
+#: The feedback signs of a controller file (`core.control.controller_file`).
+FEEDBACK_CHOICES = ("positive", "negative")
+
+
 @dataclass(frozen=True, kw_only=True)
-class RobustRequest(DesignChoices):
+class ControllerChoices(DesignChoices):
+    """The design choices, and a controller from a file that replaces the design.
+
+    The file (``.mat`` or ``.npz``, ``docs/controller-files.md``) is read
+    and matched to each speed's plant by signal name; ``feedback`` says its
+    sign when the file does not (``positive``: ``u = K y``, ours;
+    ``negative``: ``u = -K y``, applied as ``-K``).  The design then only
+    chooses the plant (the section for ``section``, the bridge otherwise).
+    """
+
+    controller: str | None = option(
+        spec=Spec(kind="str"),
+        doc="state-space controller file (.mat or .npz) evaluated instead of the design",
+        reads="the controller file",
+    )
+    feedback: str | None = option(
+        spec=Spec(kind="choice", choices=FEEDBACK_CHOICES),
+        doc="the controller file's feedback sign when it does not state it: "
+        "positive (u = K y) or negative (u = -K y)",
+    )
+
+
+def given_of(resolved: Resolved) -> GivenController | None:
+    """The controller file of a resolved `ControllerChoices`, read and its sign settled.
+
+    ``None`` without ``controller``; `InputError` naming ``controller`` or
+    ``feedback`` (`core.control.given_controller`).
+    """
+    from core.control import given_controller
+
+    options = resolved.options
+    return given_controller(options["controller"], options["feedback"])
+
+
+@dataclass(frozen=True, kw_only=True)
+class RobustRequest(ControllerChoices):
     """Glover-McFarlane designs over wind speed (`flaptui robust`, F9)."""
 
     design: str | None = option(key="control.design", doc="controller design")
@@ -81,10 +124,17 @@ def robust(
 
     resolved = request.resolve(session)
     s = resolved.session
+    given = given_of(resolved)
+    export_dir = resolved.options["export_dir"]
+    if export_dir is not None and given is not None:
+        # the export would replace a controller file read from the same folder
+        names = robust_export_names(session, request)
+        check_outputs_in(export_dir, names, request.input_files(), "export_dir")
     return robust_sweep(
         s,
         speeds=s.control.speeds.values(),
-        export_dir=resolved.options["export_dir"],
+        export_dir=export_dir,
+        controller=given,
         progress=progress,
         cancel=cancel,
         **design_arguments(s, s.control.design, request),
@@ -94,9 +144,15 @@ def robust(
 def robust_export_names(session: Session, request: RobustRequest) -> list[str]:
     """The files `robust` would write into ``export_dir`` (to check them before it runs)."""
     from core.control import EXPORT_KINDS, DesignedController
+    from core.control.controller_file import EXPORT_SUFFIXES
 
     speeds = request.resolve(session).session.control.speeds.values()
-    return [DesignedController.export_name(k, u) for u in speeds for k in EXPORT_KINDS]
+    return [
+        DesignedController.export_name(kind, u, suffix)
+        for u in speeds
+        for kind in EXPORT_KINDS
+        for suffix in EXPORT_SUFFIXES
+    ]
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -108,7 +164,7 @@ class ControllerRequest(DesignChoices):
 
 
 @dataclass(frozen=True)
-class ControllerResult:
+class ControllerResult(Result):
     """The designed controller, its magnitude map and frequency response."""
 
     data: dict[str, Any]
@@ -203,7 +259,7 @@ def layout(
 
 
 @dataclass(frozen=True, kw_only=True)
-class SimulationRequest(DesignChoices):
+class SimulationRequest(ControllerChoices):
     """Open- and closed-loop response from an initial twist (`flaptui simulate`, F10)."""
 
     speeds: str | None = option(key="simulation.speeds", doc="wind speeds (m/s)")
@@ -212,7 +268,7 @@ class SimulationRequest(DesignChoices):
 
 
 @dataclass(frozen=True)
-class SimulationsResult:
+class SimulationsResult(Result):
     """One `core.simulation.SimulationResult` per wind speed."""
 
     speeds: list[float]
@@ -230,7 +286,9 @@ def simulation(
 ) -> SimulationsResult:
     from core.simulation import simulate, simulation_cost
 
-    s = request.resolve(session).session
+    resolved = request.resolve(session)
+    s = resolved.session
+    given = given_of(resolved)
     speeds = [float(u) for u in s.simulation.speeds]
     if not speeds:
         raise InputError(Problem("simulation.speeds", "give at least one wind speed"))
@@ -242,10 +300,42 @@ def simulation(
     for i, speed in enumerate(speeds):
         check_cancel(cancel)
         step = phases.part(f"speed {i}", f"U = {speed:g} m/s: ")
-        runs.append(
-            simulate(
+        if given is None:
+            run = simulate(
                 s, speed, duration=s.simulation.duration, progress=step, cancel=cancel, **choices
             )
-        )
+        else:
+            run = _simulate_given(s, given, speed, choices, step, cancel)
+        runs.append(run)
     phases.finish(f"{len(speeds)} speeds simulated")
     return SimulationsResult(speeds=speeds, runs=runs)
+
+
+def _simulate_given(
+    s: Session,
+    given: GivenController,
+    speed: float,
+    choices: dict[str, Any],
+    step: Progress | None,
+    cancel: threading.Event | None,
+) -> Any:
+    """One speed's simulation with the controller from a file in place of the design.
+
+    The design is replaced at the level of `core.control.design_at` (the
+    plant of ``choices``, the file's controller matched to it) and the loop is
+    simulated by `core.simulation.simulate_designed`, the simulation of a
+    controller the caller already has; returns its `SimulationResult`.
+    """
+    from core.control import design_at, design_request
+    from core.simulation import simulate_designed
+
+    check_cancel(cancel)
+    if step:
+        step(0, 1, f"{given.name} at {speed:g} m/s")
+    request = design_request(s, controller=given, **choices)
+    designed = design_at(s, request, speed, cancel=cancel)
+    check_cancel(cancel)
+    run = simulate_designed(s, designed, duration=s.simulation.duration)
+    if step:
+        step(1, 1, f"simulated at {speed:g} m/s")
+    return run

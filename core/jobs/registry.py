@@ -205,7 +205,12 @@ def run_job(
         raise InputError(Problem("job", f"unknown job {name!r} (one of {', '.join(JOBS)})"))
     request = job.request() if request is None else request
     if not isinstance(request, job.request):
-        raise TypeError(f"job {name!r} takes a {job.request.__name__}")
+        raise InputError(
+            Problem(
+                "request",
+                f"job {name!r} takes a {job.request.__name__}, got {type(request).__name__}",
+            )
+        )
     if job.partial:
         return job.runner(session, request, progress=progress, cancel=cancel, partial=partial)
     return job.runner(session, request, progress=progress, cancel=cancel)

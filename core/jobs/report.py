@@ -17,6 +17,7 @@ from core.jobs.analyses import ModesRequest, StabilityRequest, modes, stability
 from core.jobs.buffeting import BuffetingRequest, buffeting
 from core.jobs.request import Request, option
 from core.progress import Progress
+from core.result import Result
 from core.review import result_status
 from core.review.records import ResultStatus
 from core.session import Session, Spec, keep_origin
@@ -39,7 +40,7 @@ class ReportRequest(Request):
 
 
 @dataclass(frozen=True)
-class ReportResult:
+class ReportResult(Result):
     """The session with the results the report shows, and which were computed now."""
 
     session: Session

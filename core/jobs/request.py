@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import dataclasses
 from collections.abc import Mapping
+from pathlib import Path
 from typing import Any, ClassVar
 
 from core.errors import InputError, Problem
@@ -39,15 +40,18 @@ def option(
     spec: Spec | None = None,
     doc: str = "",
     also: Mapping[str, Any] | None = None,
+    reads: str | None = None,
 ) -> Any:
     """A request field: the session `key` it overrides, or its own `spec`.
 
     ``also`` are further session values set together with this one when it
     is given (a flap count clears ``flaps.coverage``, which would win).
+    ``reads``: the field is the path of a file the action reads, and these
+    words name that file (`Request.input_files`).
     """
     if (key is None) == (spec is None):
         raise TypeError("an option has either a session key or a spec of its own")
-    meta = {"key": key, "spec": spec, "doc": doc, "also": dict(also or {})}
+    meta = {"key": key, "spec": spec, "doc": doc, "also": dict(also or {}), "reads": reads}
     return dataclasses.field(default=None, metadata=meta)
 
 
@@ -88,6 +92,19 @@ class Request:
             if own and (key == own or key.startswith(own + ".")):
                 return name
         return None
+
+    def input_files(self) -> dict[Path, str]:
+        """The files the given fields declared with ``reads`` name, with their words.
+
+        For `core.session.check_output` next to `core.session.inputs_of`:
+        an output never replaces a file the request reads.
+        """
+        out: dict[Path, str] = {}
+        for name, meta in self.fields().items():
+            value = getattr(self, name)
+            if meta.get("reads") and isinstance(value, str) and value.strip():
+                out[Path(value).expanduser()] = f"{meta['reads']} ({name})"
+        return out
 
     def given(self) -> dict[str, Any]:
         """The fields that were given (not ``None``)."""

@@ -20,6 +20,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from core.errors import InputError, Problem
 from core.plant.elements import FlappedElement
+from core.result import Result
 from core.session import write_atomic_with
 
 #: Frequencies solved together in `state_space_response` (bounds the memory).
@@ -82,8 +83,78 @@ def channel_index(which: int | str, names: Sequence[str], argument: str) -> int:
     return index
 
 
+#: Our name lists and the MATLAB ``ss`` properties a ``.mat`` file repeats them as.
+MATLAB_NAMES = {
+    "input_names": "InputName",
+    "output_names": "OutputName",
+    "state_names": "StateName",
+}
+
+#: The suffixes `write_state_space` writes.
+STATE_SPACE_SUFFIXES = (".npz", ".mat")
+
+
+def cell_column(names: Sequence[str]) -> NDArray[np.object_]:
+    """``names`` as an ``(n, 1)`` object array: a column cell array of char in ``.mat``."""
+    column = np.empty((len(names), 1), dtype=object)
+    for i, name in enumerate(names):
+        column[i, 0] = str(name)
+    return column
+
+
+def mat_variables(data: dict[str, Any]) -> dict[str, Any]:
+    """`data` (the ``.npz`` arrays of a system) as ``scipy.io.savemat`` variables.
+
+    The name lists become column cell arrays of char, under our names and
+    MATLAB's (`MATLAB_NAMES`), so that in MATLAB
+    ``ss(S.A, S.B, S.C, S.D, 'InputName', S.InputName, 'OutputName',
+    S.OutputName, 'StateName', S.StateName)`` works as it is; texts become
+    char arrays.
+    """
+    out: dict[str, Any] = {}
+    for key, value in data.items():
+        array = np.asarray(value)
+        if key in MATLAB_NAMES:
+            out[key] = out[MATLAB_NAMES[key]] = cell_column([str(v) for v in array.ravel()])
+        elif array.dtype.kind == "U":
+            # a 0-d text: savemat would store a char matrix of one row anyway
+            out[key] = str(array) if array.ndim == 0 else cell_column(list(array.ravel()))
+        else:
+            out[key] = array
+    return out
+
+
+def write_state_space(path: str | os.PathLike[str], data: dict[str, Any]) -> Path:
+    """Write a system's arrays to ``.npz`` or ``.mat`` (by the suffix) atomically.
+
+    ``.npz`` holds `data` as it is; ``.mat`` holds `mat_variables` of it
+    (MATLAB 5 format, compressed).  A temporary file in the same folder is
+    renamed over the target, so a failed write never leaves a half-written
+    file.
+
+    Raises
+    ------
+    InputError
+        A suffix other than ``.npz`` or ``.mat``, naming ``path``.
+    """
+    target = Path(path)
+    suffix = target.suffix.lower()
+    if suffix not in STATE_SPACE_SUFFIXES:
+        raise InputError(Problem("path", f"must end in .npz or .mat, got {target.name!r}"))
+
+    def write(handle) -> None:
+        if suffix == ".npz":
+            np.savez(handle, **data)
+            return
+        import scipy.io
+
+        scipy.io.savemat(handle, mat_variables(data), do_compression=True)
+
+    return write_atomic_with(target, write)
+
+
 @dataclass(frozen=True, eq=False)  # eq=False: arrays have no single truth value
-class Plant:
+class Plant(Result):
     """Open-loop plant ``x' = A x + B u``, ``z = C x + D u`` at one wind speed.
 
     Attributes
@@ -214,29 +285,11 @@ class Plant:
         """Write the plant to ``.npz`` (numpy) or ``.mat`` (MATLAB) atomically.
 
         The file holds ``A, B, C, D``, the state, input and output names
-        (string arrays; cell arrays in ``.mat``), ``speed``, ``model`` and the
-        flapped elements.  A temporary file in the same folder is renamed over
-        the target, so a failed write never leaves a half-written file.
+        (string arrays; cell arrays in ``.mat``, there also as MATLAB's
+        ``StateName``, ``InputName``, ``OutputName``), ``speed``, ``model``
+        and the flapped elements (`write_state_space`).
         """
-        target = Path(path)
-        suffix = target.suffix.lower()
-        if suffix not in (".npz", ".mat"):
-            raise InputError(Problem("path", f"must end in .npz or .mat, got {target.name!r}"))
-        data = self.arrays()
-
-        def write(handle) -> None:
-            if suffix == ".npz":
-                np.savez(handle, **data)
-                return
-            import scipy.io
-
-            mat = dict(data)
-            for key in ("state_names", "input_names", "output_names"):
-                mat[key] = np.array(list(data[key]), dtype=object)  # cell arrays
-            mat["model"] = self.model
-            scipy.io.savemat(handle, mat, do_compression=True)
-
-        return write_atomic_with(target, write)
+        return write_state_space(path, self.arrays())
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready summary (no matrices): order, signals, poles, flapped elements."""
@@ -265,4 +318,13 @@ class Plant:
         }
 
 
-__all__ = ["Plant", "channel_index", "state_space_response"]
+__all__ = [
+    "MATLAB_NAMES",
+    "STATE_SPACE_SUFFIXES",
+    "Plant",
+    "cell_column",
+    "channel_index",
+    "mat_variables",
+    "state_space_response",
+    "write_state_space",
+]

@@ -123,8 +123,9 @@ def test_check_key_names_the_key():
 def test_run_job_checks_the_name_and_the_request(long_span):
     with pytest.raises(InputError):
         run_job("flutter", long_span)
-    with pytest.raises(TypeError):
+    with pytest.raises(InputError) as info:
         run_job("modes", long_span, RobustRequest())
+    assert info.value.problems[0].path == "request" and "ModesRequest" in str(info.value)
 
 
 def test_registry_names_are_result_kinds():

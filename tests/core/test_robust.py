@@ -132,11 +132,12 @@ def test_exported_files_reproduce_the_reported_gammas(session, tmp_path):
     )
     names = sorted(p.name for p in folder.iterdir())
     assert names == sorted(
-        f"{kind}_U{u:g}.npz"
+        f"{kind}_U{u:g}{suffix}"
         for u in (50.0, 62.4)
         for kind in ("plant", "controller", "controller_reduced")
+        for suffix in (".npz", ".mat")
     )
-    assert len(result.exported) == 6
+    assert len(result.exported) == 12
     for i, u in enumerate(result.speeds):
         plant = np.load(folder / f"plant_U{u:g}.npz")
         P = tuple(plant[k] for k in "ABCD")
@@ -145,7 +146,7 @@ def test_exported_files_reproduce_the_reported_gammas(session, tmp_path):
             ("controller_reduced", result.gamma_reduced[i]),
         ):
             with np.load(folder / f"{name}_U{u:g}.npz") as K:
-                assert str(K["feedback"]) == "positive: u = K y"
+                assert str(K["feedback"]) == "positive" and str(K["feedback_law"]) == "u = K y"
                 assert list(K["input_names"]) == list(plant["output_names"])
                 assert list(K["output_names"]) == list(plant["input_names"])
                 again = robustness_index(P, tuple(K[k] for k in "ABCD"))
@@ -158,8 +159,13 @@ def test_exported_files_reproduce_the_reported_gammas(session, tmp_path):
 def test_fe_export_round_trip_at_one_speed(session, tmp_path):
     d = design_controller(session, 60.0, design="fe", flaps=5)
     files = d.export(tmp_path)
-    assert [p.name for p in files] == ["plant_U60.npz", "controller_U60.npz"]
-    with np.load(files[0]) as P, np.load(files[1]) as K:
+    assert [p.name for p in files] == [
+        "plant_U60.npz",
+        "plant_U60.mat",
+        "controller_U60.npz",
+        "controller_U60.mat",
+    ]
+    with np.load(files[0]) as P, np.load(files[2]) as K:
         assert K["A"].shape == (144, 144) and K["D"].shape == (10, 5)
         again = robustness_index(tuple(P[k] for k in "ABCD"), tuple(K[k] for k in "ABCD"))
     assert again == pytest.approx(d.gamma, rel=1e-6)
