@@ -31,6 +31,8 @@ import copy
 import threading
 import uuid
 from collections import deque
+from collections.abc import Sequence
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -51,9 +53,11 @@ from textual.widgets import (
     TabPane,
 )
 
+from core.errors import InputError
 from core.jobs import JOBS as REGISTRY
 from core.session import (
     Session,
+    apply_overrides,
     clean_results,
     field_specs,
     get_path,
@@ -135,6 +139,7 @@ class FlaptuiCommands(Provider):
         ("Open session", "open", "Open a session file (ctrl+o)"),
         ("New session", "new", "Start from the Great Belt template (ctrl+n)"),
         ("Show plot full screen", "zoom", "The figure shown, over the whole terminal (z, F11)"),
+        ("Save figure", "save_figure", "The view's figures as SVG or PNG (ctrl+g)"),
         ("Show messages", "messages", "The status line's recent messages in full (F12)"),
         ("Show help", "help", "Keys and how the app works (F1)"),
     ]
@@ -174,6 +179,7 @@ class FlaptuiApp(FormEditing, SessionFiles, JobRunning, ResultViews, App):
         Binding("f9", "run_robust", "Robust"),
         Binding("f8", "cancel", "Cancel"),  # shown while a job runs
         Binding("z,f11", "zoom", "Zoom"),
+        Binding("ctrl+g", "save_figure", "Figure"),
         Binding("f7", "run_plant", "Plant"),
         Binding("ctrl+o,f4", "open", "Open"),
         Binding("f3", "save_as", "Save as"),
@@ -188,8 +194,11 @@ class FlaptuiApp(FormEditing, SessionFiles, JobRunning, ResultViews, App):
     ]
     CSS_PATH = "app.tcss"
 
-    def __init__(self, path: Path | str | None = None) -> None:
+    def __init__(self, path: Path | str | None = None, *, overrides: Sequence[str] = ()) -> None:
+        """Open `path` (else the last session, else the Great Belt template) with the
+        ``KEY=VALUE`` `overrides` applied (``flaptui tui SESSION --set ...``: unsaved)."""
         super().__init__()
+        self.overrides = tuple(overrides)
         self.pending_forms: dict[str, list[str]] = {}  # form tab -> keys not built yet
         self.path: Path | None = None
         self.data: dict[str, Any] = {}
@@ -390,10 +399,23 @@ class FlaptuiApp(FormEditing, SessionFiles, JobRunning, ResultViews, App):
 
     async def on_mount(self) -> None:
         path = self.initial or last_session()
-        if path is None or not await self.open_file(path, quiet=True):
+        opened = None if path is None else self.read_file(path)
+        data = None if opened is None else self.overridden(opened.data)
+        if opened is not None:
+            await self.show_file(
+                opened if data is None else replace(opened, data=data), quiet=True
+            )
+        else:
             # The bundled Great Belt opens as a template, never as a file to save
             # over: it may be the package's own copy (or the repository's).
             await self.open_template()
+            data = self.overridden(self.data)
+            if data is not None:
+                await self.load_data(data, None, dirty=True)
+        if data is not None:  # the session differs from its file: quitting asks
+            self.dirty = True
+            self.update_title()
+            self.say_overrides()
         others = untitled_copies(self.recovery_path())
         if others:
             self.notify(
@@ -402,6 +424,21 @@ class FlaptuiApp(FormEditing, SessionFiles, JobRunning, ResultViews, App):
                 "session).",
                 timeout=10,
             )
+
+    def overridden(self, data: dict) -> dict | None:
+        """`data` with the start's `overrides` (None: none, or one unreadable: said, by key)."""
+        try:
+            return apply_overrides(data, self.overrides) if self.overrides else None
+        except InputError as exc:
+            self.notify(f"--set not applied:\n{exc}", severity="error", timeout=20)
+            return None
+
+    def say_overrides(self) -> None:
+        """The overrides applied, and the problems of the keys they set (marked in the forms)."""
+        keys = tuple(text.partition("=")[0].strip() for text in self.overrides)
+        bad = "".join(f"\n{k}: {m}" for k, m in self.problems.items() if k.startswith(keys))
+        words = f"--set applied (not saved yet): {', '.join(keys)}{bad}"
+        self.notify(words, severity="warning" if bad else "information", timeout=15)
 
     async def load_data(
         self,

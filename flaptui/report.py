@@ -1,7 +1,13 @@
 """Design-review documents from a saved session (`flaptui report`).
 
-A report is a list of blocks (headings, paragraphs, tables, preformatted
-figures) rendered as Markdown (default) or HTML.  It shows the parameters
+A report is a list of blocks (headings, paragraphs, tables, figures)
+rendered as Markdown (`to_markdown`: stdout, figures as terminal plots in
+code fences), as one self-contained HTML page (`to_html`: the Markdown
+rendered by markdown-it, real tables, the figures inline as SVG,
+`flaptui.figures`), or as files (`write_report`: FILE.html, or FILE.md with
+its figures in FILE_figures/).  A figure block holds its draw function and
+arguments (``Block.panel``), so the terminal plot and the SVG come from the
+same plotting code.  It shows the parameters
 (with units, and what differs from the bundled Great Belt reference), the
 validation status of the models used (the matching sections of
 `docs/validation.md`), every stored result with its provenance and the
@@ -12,7 +18,9 @@ It never recomputes: the CLI's ``--compute`` runs what is missing and says so.
 
 Everything from the session (its name, values, stored results) is shown as
 text: control characters are escaped (`flaptui.text.printable`), HTML is
-escaped in both renderings, and a stored result whose data cannot be read
+escaped in both renderings, the HTML page renders no raw HTML, link or
+image of the Markdown (a session name cannot make it load anything), and a
+stored result whose data cannot be read, or a figure that cannot be drawn,
 is named as such instead of stopping the report.
 """
 
@@ -20,25 +28,50 @@ from __future__ import annotations
 
 import html
 import math
+import os
 import re
-from dataclasses import dataclass
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass, field
 from datetime import UTC, datetime
 from importlib import resources
 from pathlib import Path
 from typing import Any
+from urllib.parse import quote
 
+from core.errors import WriteFailed
 from core.jobs.report import report_status
 from core.review import DEPENDENCIES, parameter_rows
-from core.session import Session, fingerprint
-from flaptui import __version__, assessment_plots, envelope_plots, operation_plots, plots
-from flaptui.text import printable
+from core.session import Session, check_output, fingerprint, write_atomic
+from flaptui import (
+    __version__,
+    assessment_plots,
+    buffeting_plots,
+    envelope_plots,
+    operation_plots,
+    plots,
+)
+from flaptui.text import one_line, printable
 
 
 @dataclass(frozen=True)
 class Block:
-    kind: str  # "h1" | "h2" | "h3" | "p" | "table" | "pre" | "md" (raw Markdown)
+    """One part of a report.
+
+    ``kind`` "h1" | "h2" | "h3" | "p" | "table" | "pre" | "md" (raw Markdown,
+    flaptui's own documentation).  A figure is a "pre" block holding its
+    terminal plot (`text`) and its ``panel``: the draw function and arguments
+    that draw it as SVG too.
+    """
+
+    kind: str
     text: str = ""
     rows: tuple[tuple[str, ...], ...] = ()
+    panel: tuple[Any, tuple[Any, ...]] | None = field(default=None, compare=False)
+
+
+def _figure(draw: Any, *args: Any) -> Block:
+    """A figure block: the terminal plot (colourless) and what draws it again as SVG."""
+    return Block("pre", plots.render(draw, *args, color=False), panel=(draw, args))
 
 
 def validation_text() -> str:
@@ -182,7 +215,7 @@ def _result_blocks(kind: str, data: dict) -> list[Block]:
         return [
             Block("p", f"{data['dof']} structural DOF, {data.get('elements', '?')} elements."),
             Block("table", rows=tuple(rows)),
-            Block("pre", plots.render(plots.mode_shapes, data, picked, color=False)),
+            _figure(plots.mode_shapes, data, picked),
         ]
     if kind == "stability":
         rows = [plots.CRITICAL_COLUMNS, *plots.critical_rows(data)]
@@ -194,7 +227,7 @@ def _result_blocks(kind: str, data: dict) -> list[Block]:
                 f"{data['aero'].get('theory')}, {data['states']} states).",
             ),
             Block("table", rows=tuple(rows)),
-            Block("pre", plots.render(plots.damping_vs_speed, data, color=False)),
+            _figure(plots.damping_vs_speed, data),
         ]
     if kind == "plant":
         return [
@@ -204,7 +237,7 @@ def _result_blocks(kind: str, data: dict) -> list[Block]:
                 f"{len(data['inputs'])} inputs, {len(data['outputs'])} outputs, "
                 f"{data['unstable']} unstable pole(s).",
             ),
-            Block("pre", plots.render(plots.plant_poles, data, color=False)),
+            _figure(plots.plant_poles, data),
         ]
     if kind == "robust":
         rows = [("speed (m/s)", "gamma", "gamma_min", "gamma (reduced)")]
@@ -219,6 +252,7 @@ def _result_blocks(kind: str, data: dict) -> list[Block]:
                 f"Design {data.get('design')}, controller order {data.get('controller_order')}.",
             ),
             Block("table", rows=tuple(rows)),
+            _figure(plots.robustness, [data]),
         ]
     if kind == "buffeting":
         return buffeting_blocks(data)
@@ -230,7 +264,7 @@ def _result_blocks(kind: str, data: dict) -> list[Block]:
                 f"{assessment_plots.margins_words(data)}.",
             ),
             Block("table", rows=assessment_plots.margins_table(data)),
-            Block("pre", plots.render(assessment_plots.margins, data, color=False)),
+            _figure(assessment_plots.margins, data),
         ]
     if kind == "faults":
         return [
@@ -260,7 +294,7 @@ def schedule_blocks(data: dict[str, Any]) -> list[Block]:
             _sentence(operation_plots.schedule_title(data), operation_plots.schedule_words(data)),
         ),
         Block("table", rows=operation_plots.schedule_table(data)),
-        Block("pre", plots.render(operation_plots.schedule, data, color=False)),
+        _figure(operation_plots.schedule, data),
     ]
 
 
@@ -272,8 +306,8 @@ def storm_blocks(data: dict[str, Any]) -> list[Block]:
             "p", _sentence(operation_plots.storm_title(data), operation_plots.storm_words(data))
         ),
         Block("table", rows=operation_plots.storm_table(data)),
-        Block("pre", plots.render(operation_plots.storm, data, "both", color=False)),
-        Block("pre", plots.render(operation_plots.storm, data, "closed", color=False)),
+        _figure(operation_plots.storm, data, "both"),
+        _figure(operation_plots.storm, data, "closed"),
     ]
 
 
@@ -293,7 +327,7 @@ def envelope_blocks(data: dict[str, Any]) -> list[Block]:
     ):
         if lines:
             blocks.append(Block("p", f"{words}: " + "; ".join(lines) + "."))
-    blocks.append(Block("pre", plots.render(envelope_plots.envelope, data, color=False)))
+    blocks.append(_figure(envelope_plots.envelope, data))
     return blocks
 
 
@@ -373,8 +407,9 @@ def buffeting_words(data: dict[str, Any]) -> str:
 
 
 def buffeting_blocks(data: dict[str, Any]) -> list[Block]:
-    """The buffeting section: how it was computed, the RMS table, the engine's notes."""
+    """The buffeting section: how it was computed, the RMS table and figure, the notes."""
     blocks = [Block("p", buffeting_words(data)), Block("table", rows=buffeting_table(data))]
+    blocks.append(_figure(buffeting_plots.rms_vs_speed, data, "pitch"))
     return blocks + notes_blocks(data)
 
 
@@ -384,8 +419,9 @@ def buffeting_blocks(data: dict[str, Any]) -> list[Block]:
 
 
 def _md(text: str) -> str:
-    """Text in Markdown: control characters escaped, HTML shown as text."""
-    return html.escape(printable(text), quote=False)
+    """Text in Markdown: control characters escaped, HTML shown as text, and ``](``
+    escaped: a session's text makes no link, nor an image a viewer would load."""
+    return html.escape(printable(text), quote=False).replace("](", "]\\(")
 
 
 def _fence(text: str) -> str:
@@ -394,30 +430,89 @@ def _fence(text: str) -> str:
     return "`" * max(3, longest + 1)
 
 
+def _table_markdown(rows: tuple[tuple[str, ...], ...]) -> str:
+    header, *body = rows
+
+    def line(cells: tuple[str, ...]) -> str:
+        return "| " + " | ".join(_md(cell).replace("|", "\\|") for cell in cells) + " |"
+
+    return "\n".join(
+        [line(header), "| " + " | ".join("---" for _ in header) + " |", *map(line, body)]
+    )
+
+
+def _block_markdown(b: Block) -> str:
+    """One block as Markdown (a figure as its terminal plot in a code fence)."""
+    if b.kind in ("h1", "h2", "h3"):
+        return "#" * int(b.kind[1]) + " " + _md(b.text)
+    if b.kind == "p":
+        return _md(b.text)
+    if b.kind == "md":  # flaptui's own documentation
+        return printable(b.text, lines=True)
+    if b.kind == "pre":
+        text = printable(b.text.rstrip(), lines=True)
+        fence = _fence(text)
+        return f"{fence}text\n{text}\n{fence}"
+    return _table_markdown(b.rows)
+
+
 def to_markdown(blocks: list[Block]) -> str:
-    out = []
+    """The report as Markdown, its figures as terminal plots (readable on stdout)."""
+    return "\n\n".join(_block_markdown(b) for b in blocks) + "\n"
+
+
+def _markdown_it() -> Any:
+    """CommonMark with tables; no raw HTML, links or images (user text loads nothing)."""
+    from markdown_it import MarkdownIt
+
+    parser = MarkdownIt("commonmark", {"html": False}).enable("table")
+    return parser.disable(["link", "image", "autolink", "reference"])
+
+
+def _svg(panel: tuple[Any, tuple[Any, ...]]) -> str:
+    """A figure as inline SVG (`flaptui.figures.svg_text`)."""
+    from flaptui.figures import svg_text
+
+    return svg_text([panel])
+
+
+def _not_drawn(exc: Exception) -> str:
+    return f"(This figure cannot be drawn as SVG: {type(exc).__name__}: {one_line(exc)}.)"
+
+
+def _figure_html(b: Block) -> str:
+    """A figure as inline SVG; one that cannot be drawn so says, with its terminal plot."""
+    try:
+        return f'<figure class="plot">\n{_svg(b.panel)}</figure>'
+    except Exception as exc:  # a stored result the figure cannot read: the report goes on
+        return f"<p>{_h(_not_drawn(exc))}</p>\n<pre>{_h(b.text, lines=True)}</pre>"
+
+
+_STYLE = (
+    "body{font-family:sans-serif;max-width:72em;margin:auto;padding:0 1em}"
+    "table{border-collapse:collapse;margin:0.5em 0}td,th{border:1px solid #999;padding:2px 6px}"
+    "th{background:#eee}pre{background:#f4f4f4;padding:6px;overflow-x:auto}"
+    "code{background:#f4f4f4}figure.plot{margin:1em 0}figure.plot svg{max-width:100%;height:auto}"
+)
+
+
+def to_html(blocks: list[Block]) -> str:
+    """The report as one self-contained HTML page: rendered Markdown, inline SVG figures."""
+    parser = _markdown_it()
+    parts = [
+        "<!DOCTYPE html>",
+        '<html><head><meta charset="utf-8"><title>flaptui design review</title>',
+        f"<style>{_STYLE}</style></head><body>",
+    ]
     for b in blocks:
-        if b.kind in ("h1", "h2", "h3"):
-            out.append("#" * int(b.kind[1]) + " " + _md(b.text))
-        elif b.kind == "p":
-            out.append(_md(b.text))
-        elif b.kind == "md":  # flaptui's own documentation
-            out.append(printable(b.text, lines=True))
+        if b.kind == "pre" and b.panel is not None:
+            parts.append(_figure_html(b))
         elif b.kind == "pre":
-            text = printable(b.text.rstrip(), lines=True)
-            fence = _fence(text)
-            out.append(f"{fence}text\n{text}\n{fence}")
+            parts.append(f"<pre>{_h(b.text, lines=True)}</pre>")
         else:
-            header, *body = b.rows
-            lines = [
-                "| " + " | ".join(_md(cell) for cell in header) + " |",
-                "| " + " | ".join("---" for _ in header) + " |",
-            ]
-            lines += [
-                "| " + " | ".join(_md(cell).replace("|", "\\|") for cell in r) + " |" for r in body
-            ]
-            out.append("\n".join(lines))
-    return "\n\n".join(out) + "\n"
+            parts.append(parser.render(_block_markdown(b)).strip())
+    parts.append("</body></html>")
+    return "\n".join(parts) + "\n"
 
 
 def _h(text: str, *, lines: bool = False) -> str:
@@ -425,25 +520,62 @@ def _h(text: str, *, lines: bool = False) -> str:
     return html.escape(printable(text, lines=lines))
 
 
-def to_html(blocks: list[Block]) -> str:
-    parts = [
-        "<!DOCTYPE html>",
-        '<html><head><meta charset="utf-8"><title>flaptui design review</title>',
-        "<style>body{font-family:sans-serif;max-width:72em;margin:auto}"
-        "table{border-collapse:collapse}td,th{border:1px solid #999;padding:2px 6px}"
-        "pre{background:#f4f4f4;padding:6px;overflow-x:auto}</style></head><body>",
-    ]
+def figures_folder(out_path: str | os.PathLike[str]) -> Path:
+    """Where the figures of a Markdown report FILE.md go: FILE_figures/ beside it."""
+    out = Path(out_path)
+    return out.with_name(f"{out.stem}_figures")
+
+
+def _figure_markdown(b: Block, index: int, folder: Path) -> tuple[str, tuple[Path, str] | None]:
+    """A figure block as a Markdown image of its SVG file in `folder` (and that file)."""
+    from flaptui.figures import panel_title
+
+    draw, _ = b.panel
+    name = f"{index:02d}-{getattr(draw, '__name__', 'figure')}.svg"
+    try:
+        svg = '<?xml version="1.0" encoding="utf-8" standalone="no"?>\n' + _svg(b.panel)
+    except Exception as exc:  # a stored result the figure cannot read: its terminal plot
+        return _md(_not_drawn(exc)) + "\n\n" + _block_markdown(b), None
+    alt = _md(panel_title(b.panel))
+    return f"![{alt}]({quote(folder.name)}/{quote(name)})", (folder / name, svg)
+
+
+def write_report(
+    blocks: list[Block],
+    out_path: str | os.PathLike[str],
+    *,
+    inputs: Mapping[str | os.PathLike[str], str] | Iterable[str | os.PathLike[str]] = (),
+    name: str = "--out",
+) -> list[Path]:
+    """Write the report to `out_path`; return the files written, the report first.
+
+    ``.html`` / ``.htm``: one self-contained page (`to_html`).  Anything else:
+    Markdown, each figure an SVG file in FILE_figures/ beside it
+    (`figures_folder`) linked by a relative image link.  Every file is written
+    atomically, the report last; none may be one of `inputs` (the session file,
+    a table it reads: `core.session.check_output`, an `InputError` naming
+    `name`).  Figure files of an earlier report that this one no longer has
+    are left as they are.  Raises `InputError` or `WriteFailed`.
+    """
+    out = Path(out_path)
+    check_output(out, inputs, name)
+    if out.suffix.lower() in (".html", ".htm"):
+        return [write_atomic(out, to_html(blocks))]
+    folder = figures_folder(out)
+    parts, files = [], []
     for b in blocks:
-        if b.kind in ("h1", "h2", "h3"):
-            parts.append(f"<{b.kind}>{_h(b.text)}</{b.kind}>")
-        elif b.kind == "p":
-            parts.append(f"<p>{_h(b.text)}</p>")
-        elif b.kind in ("pre", "md"):
-            parts.append(f"<pre>{_h(b.text, lines=True)}</pre>")
+        if b.kind == "pre" and b.panel is not None:
+            text, written = _figure_markdown(b, len(files) + 1, folder)
+            parts.append(text)
+            files += [written] if written else []
         else:
-            header, *body = b.rows
-            rows = ["<tr>" + "".join(f"<th>{_h(c)}</th>" for c in header) + "</tr>"]
-            rows += ["<tr>" + "".join(f"<td>{_h(c)}</td>" for c in r) + "</tr>" for r in body]
-            parts.append("<table>" + "".join(rows) + "</table>")
-    parts.append("</body></html>")
-    return "\n".join(parts) + "\n"
+            parts.append(_block_markdown(b))
+    for path, _ in files:
+        check_output(path, inputs, name)
+    if files:
+        try:
+            folder.mkdir(exist_ok=True)
+        except OSError as exc:
+            raise WriteFailed(str(folder), exc.strerror or str(exc), existed=False) from None
+    paths = [write_atomic(path, svg) for path, svg in files]
+    return [write_atomic(out, "\n\n".join(parts) + "\n"), *paths]

@@ -1,4 +1,4 @@
-"""The app's dialogs: help, a yes/no question, a choice of actions, a path.
+"""The app's dialogs: help, a yes/no question, a choice of actions, a path, a figure file.
 
 Every text that may hold user data (paths, session names, messages) is shown
 without markup interpretation and with control characters escaped (`plain`).
@@ -8,7 +8,7 @@ keys keep their order with the characters typed, however busy the app is.
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from pathlib import Path
 
 from textual import events, on
@@ -76,6 +76,7 @@ HELP_KEYS = (
     ("F1", "This help"),
     ("ctrl+q", "Quit"),
     ("z F11", "Zoom the plot shown (or focused) to the full screen; escape closes"),
+    ("ctrl+g", "Save the figures of the view shown as SVG or PNG (for a report)"),
     ("F12", "Messages: recent status texts and notifications in full (or click the status)"),
     (
         "tab",
@@ -268,6 +269,62 @@ class PathScreen(ModalScreen[Path | None]):
     def accept(self) -> None:
         text = self.query_one("#path", Input).value.strip()
         self.dismiss(Path(text).expanduser() if text else None)
+
+    @on(Button.Pressed, "#cancel")
+    def action_cancel(self) -> None:
+        self.dismiss(None)
+
+
+class FigureScreen(ModalScreen[Path | None]):
+    """Type the file of a figure (.svg or .png); the result is that path, checked.
+
+    `check(path)` raises `InputError` (or `OSError`) for a path that may not be
+    written (a suffix other than .svg or .png, an input of the session, no such
+    folder): its message is shown under the field and the dialog stays open.
+    """
+
+    BINDINGS = [Binding("escape", "cancel", "Cancel")]
+    DEFAULT_CSS = """
+    FigureScreen { align: center middle; }
+    FigureScreen > Vertical { width: 90%; height: auto; border: thick $primary; padding: 0 1; }
+    FigureScreen Horizontal { height: auto; }
+    FigureScreen #figure-error { color: $error; height: auto; }
+    """
+
+    def __init__(self, default: str, check: Callable[[Path], None], what: str = "") -> None:
+        super().__init__()
+        self.default, self.check, self.what = default, check, what
+
+    def compose(self) -> ComposeResult:
+        with Vertical():
+            yield Static(
+                f"Save figure{': ' + self.what if self.what else ''}  (.svg or .png; "
+                "escape cancels)",
+                markup=False,
+            )
+            yield OrderedInput(value=self.default, placeholder="figure.svg", id="figure-path")
+            yield Static("", id="figure-error", markup=False)
+            with Horizontal():
+                yield Button("Save", variant="primary", id="ok")
+                yield Button("Cancel", id="cancel")
+
+    def on_mount(self) -> None:
+        self.query_one("#figure-path", Input).focus()
+
+    @on(Input.Submitted, "#figure-path")
+    @on(Button.Pressed, "#ok")
+    def accept(self) -> None:
+        text = self.query_one("#figure-path", Input).value.strip()
+        if not text:
+            self.query_one("#figure-error", Static).update("Type a file name (.svg or .png).")
+            return
+        path = Path(text).expanduser()
+        try:
+            self.check(path)
+        except (ValueError, OSError) as exc:  # InputError is a ValueError: said here
+            self.query_one("#figure-error", Static).update(plain(exc))
+            return
+        self.dismiss(path)
 
     @on(Button.Pressed, "#cancel")
     def action_cancel(self) -> None:

@@ -14,26 +14,33 @@ its place (`ResultPlot`, `draw_figure`), a table that cannot be filled shows
 the error as its one row, and a stored result a view cannot read says so in
 its banner.  Partial results of a running job (`show_partial`) are drawn
 with the same views.
+
+Each `ResultPlot` keeps what it drew last (``drawing``: the draw function and
+its arguments), so the zoom draws it again and "save figure" (ctrl+g,
+`ResultViews.action_save_figure`) writes the figures of the view shown as an
+SVG or PNG file with `flaptui.figures`: the same figures, as a report takes them.
 """
 
 from __future__ import annotations
 
 import copy
-from collections.abc import Callable
+import re
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
 from rich.text import Text
-from textual.widgets import DataTable, ProgressBar, Static
+from textual.widgets import DataTable, ProgressBar, Static, TabPane
 from textual_plotext import PlotextPlot
 
-from core.errors import InputError
+from core.errors import InputError, Problem
 from core.jobs import JOBS as REGISTRY
 from core.jobs import result_is_current
-from core.session import Session, set_origin, validate
-from flaptui import buffeting_plots, plots
+from core.session import Session, check_output, set_origin, validate
+from flaptui import buffeting_plots, figures, plots
 from flaptui.assessment_views import ASSESSMENT_KEYS, ASSESSMENT_TEXT, AssessmentViews
 from flaptui.operation_views import OPERATION_KEYS, OPERATION_TEXT, OperationViews
+from flaptui.screens import FigureScreen
 from flaptui.text import one_line
 
 #: The jobs the app runs, by name, with the words it shows (from the engine's registry).
@@ -130,6 +137,11 @@ def draw_figure(plot: PlotextPlot, draw: Callable[..., None], args: tuple, color
 def stamp(stored: dict) -> str:
     """When a stored result was computed, to the minute (``2026-12-17 02:50``)."""
     return str(stored.get("computed", "?"))[:16].replace("T", " ")
+
+
+def view_name(text: str) -> str:
+    """A name fit for a file: ``"Great Belt East"`` -> ``"great-belt-east"``."""
+    return re.sub(r"[^a-z0-9]+", "-", text.lower()).strip("-") or "untitled"
 
 
 class ResultViews(AssessmentViews, OperationViews):
@@ -478,3 +490,69 @@ class ResultViews(AssessmentViews, OperationViews):
         if data["critical"]:
             index = min(row, len(data["critical"]) - 1)
             self.redraw("#shape-plot", plots.crossing_shape, data, index)
+
+    # ---- save figure (ctrl+g)
+
+    def view_figures(self) -> tuple[list[figures.Panel], str]:
+        """The figures of the view shown and its name (``"damping"``, ``"controller"``).
+
+        The view is the tab of the plot shown (`shown_plot`): every drawn plot on
+        it, top to bottom (the Controller tab's map and entries are one view).
+        """
+        plot = self.shown_plot()
+        if plot is None or plot.drawing is None:
+            return [], ""
+        pane = next((a for a in plot.ancestors if isinstance(a, TabPane)), None)
+        shown = [p for p in pane.query(ResultPlot) if p.drawing] if pane else [plot]
+        name = (pane.id or "") if pane else (plot.id or "")
+        return [p.drawing for p in shown], view_name(name.removeprefix("plot-"))
+
+    def figure_inputs(self) -> dict[Path, str]:
+        """The files the open session reads (itself too): no figure is written over one."""
+        inputs = {path: words for words, path in self.other_inputs().items()}
+        if self.path is not None:
+            inputs[self.path] = "the session file"
+        return inputs
+
+    def check_figure(self, path: Path) -> None:
+        """Refuse a figure file that cannot or must not be written (`InputError`)."""
+        figures.check_figure_path(path)
+        check_output(path, self.figure_inputs(), "figure")
+        if not path.parent.expanduser().is_dir():
+            raise InputError(Problem("figure", f"no such folder: {path.parent}"))
+
+    def action_save_figure(self) -> None:
+        """Ask for a file and write the figures of the view shown to it (in a thread)."""
+        if self.screen is not self.base:
+            return  # a dialog is open
+        panels, view = self.view_figures()
+        if not panels:
+            self.notify("No figure shown to save: the result tabs have them.")
+            return
+        name = str(self.data.get("name") or "untitled")
+        folder = self.path.parent if self.path is not None else Path.cwd()
+        default = str(folder / f"{view_name(name)}-{view}.svg")
+
+        def chosen(path: Path | None) -> None:
+            if path is not None:
+                self.run_worker(
+                    lambda: self.write_figure(path, panels, name), thread=True, group="figure"
+                )
+
+        self.push_screen(FigureScreen(default, self.check_figure, view), chosen)
+
+    def write_figure(self, path: Path, panels: Sequence[figures.Panel], title: str) -> None:
+        """Write a figure (in a worker thread); the status line says where, or why not."""
+        try:
+            figures.save_figure(path, panels, title=title)
+        except Exception as exc:  # a write refused, a figure that cannot be drawn: said
+            words = (
+                one_line(exc)
+                if isinstance(exc, OSError | InputError)
+                else (f"{type(exc).__name__}: {one_line(exc)}")
+            )
+            self.call_from_thread(
+                self.notify, f"Figure not saved to {path}: {words}", severity="error"
+            )
+            return
+        self.call_from_thread(self.set_status, f"saved figure to {path}")
