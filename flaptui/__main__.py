@@ -1,3 +1,3 @@
-from flaptui.cli import main
+from flaptui.entry import main
 
 main()

@@ -1,27 +1,32 @@
 """The `flaptui` command line: thin typer wrappers over the job layer (`core.jobs`).
 
-This module is the frame: the typer app, its guard, the options and the
-printing every command shares, and the study, tui and schema commands.  The
-other commands live in `flaptui.cli_analyses` (modes, stability, plant,
-report, diff), `flaptui.cli_control` (robust, controller, layout, simulate,
-buffeting), `flaptui.cli_assessment` (margins, faults) and `flaptui.cli_operation`
-(schedule, storm, envelope), which register
-themselves on the app when this module imports them.
+This module is the frame: the typer app, its guard, the printing, progress
+and figures every command shares, the global options (``--version``,
+``--quiet``, ``--debug``, shell completion) and the tui and schema commands.
+The shared option declarations are `flaptui.cli_options`; the commands live
+in `flaptui.cli_analyses` (modes, stability, plant, report, diff),
+`flaptui.cli_control` (robust, controller, layout, simulate, buffeting),
+`flaptui.cli_assessment` (margins, faults), `flaptui.cli_operation`
+(schedule, storm, envelope) and `flaptui.cli_study` (study, import-modes),
+which register themselves on the app when this module imports them.
+docs/cli.md states the conventions.
 
 Each command loads the session (path or bundled name, with ``--set``
 overrides), builds the job's request from its options, runs it with
 `core.jobs.run_job` (the same call the app makes), and prints a rich table
-and plotext figures, or only JSON with ``--json``.
+and plotext figures, or only JSON with ``--json`` (its notes and warnings
+then on stderr); ``--figure FILE.svg|.png`` writes the same figures.
 
 Every command runs inside one guard (`top_guard`): invalid input exits with
 code 2 and a message naming the flag and the session key it sets; a
 numerical failure exits with code 1 and says what failed; anything
 unexpected exits with code 1 and one line naming the exception (``--debug``
 shows the traceback instead); a cancelled run exits with code 130.  An
-output path (report, CSV, export, study results) that is the session file
-or another input is refused before any work runs (`core.session.check_output`).
-Everything printed that comes from a user or a session is printed without
-rich markup or emoji and with control characters escaped (`flaptui.text`).
+output path (report, CSV, export, figure, study results) that is the session
+file or another input is refused before any work runs
+(`core.session.check_output`).  Everything printed that comes from a user or
+a session is printed without rich markup or emoji and with control
+characters escaped (`flaptui.text`).
 """
 
 from __future__ import annotations
@@ -33,7 +38,8 @@ import os
 import re
 import shutil
 import sys
-from collections.abc import Callable
+import time
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Annotated, Any, TypeVar
 
@@ -42,29 +48,21 @@ import typer
 from rich.console import Console
 from rich.table import Table
 from rich.text import Text
+from typer.core import TyperCommand
 
 from core.errors import Cancelled, InputError, NumericalError, Problem, WriteFailed
-from core.jobs import (
-    Request,
-    StudyRequest,
-    run_job,
-)
-from core.session import (
-    Session,
-    check_output,
-    clean_results,
-    inputs_of,
-    json_schema,
-    load_session,
-    load_warnings,
-)
+from core.jobs import JOBS, Request, run_job
+from core.session import Session, check_output, json_schema, load_session, load_warnings
+from core.version import __version__
 from flaptui import plots
+from flaptui.cli_options import RENAMED, SetOpt, deprecation, renamed_args
+from flaptui.figures import Panel, check_figure_path
 from flaptui.text import one_line, printable
 
 T = TypeVar("T")
 
-#: Set by the ``--debug`` option of every invocation (`default`).
-STATE = {"debug": False}
+#: Set by the global options of every invocation (`default`).
+STATE = {"debug": False, "quiet": False}
 
 
 def top_guard(work: Callable[..., T]) -> Callable[..., T]:
@@ -107,10 +105,24 @@ def top_guard(work: Callable[..., T]) -> Callable[..., T]:
     return guarded_command
 
 
+class RenamingCommand(TyperCommand):
+    """A command that still reads the old spellings of its renamed options (`RENAMED`),
+    saying on stderr that each is deprecated."""
+
+    def parse_args(self, ctx: click.Context, args: list[str]) -> list[str]:
+        renamed = RENAMED.get(self.name or "", {})
+        if renamed:
+            args, met = renamed_args(args, renamed)
+            for old in dict.fromkeys(met):
+                say(deprecation(old, renamed[old]), console=err)
+        return super().parse_args(ctx, args)
+
+
 class GuardedTyper(typer.Typer):
     """A Typer app whose every command and callback runs inside `top_guard`."""
 
     def command(self, *args: Any, **kwargs: Any) -> Callable[[Callable[..., T]], Callable[..., T]]:
+        kwargs.setdefault("cls", RenamingCommand)
         register = super().command(*args, **kwargs)
         return lambda work: register(top_guard(work))
 
@@ -122,7 +134,7 @@ class GuardedTyper(typer.Typer):
 
 
 app = GuardedTyper(
-    add_completion=False,
+    add_completion=True,  # --install-completion, --show-completion [bash|zsh|fish|...]
     help="Aeroelastic stability and active flap control of long-span suspension bridges.",
     pretty_exceptions_enable=False,
     # Help is plain text: rich would read "a:b:c" as an emoji code and "[...]" as markup.
@@ -131,20 +143,6 @@ app = GuardedTyper(
 # No markup, no emoji: "[/x]" or ":smile:" in a name or a path is printed as it is.
 out = Console(markup=False, emoji=False)
 err = Console(stderr=True, markup=False, emoji=False)
-
-SessionArg = Annotated[
-    str, typer.Argument(help="Session file, or the name of a bundled session (great-belt).")
-]
-SetOpt = Annotated[
-    list[str] | None,
-    typer.Option(
-        "--set",
-        help="Override a session value, e.g. --set bridge.cables.area=0.5 (repeatable).",
-        metavar="KEY=VALUE",
-    ),
-]
-JsonOpt = Annotated[bool, typer.Option("--json", help="Print only JSON on stdout.")]
-PlotOpt = Annotated[bool, typer.Option("--plot/--no-plot", help="Draw terminal plots.")]
 
 
 def fail(message: str, code: int) -> typer.Exit:
@@ -166,6 +164,34 @@ def warn(message: str) -> None:
 def say(message: str, *, console: Console | None = None, style: str = "") -> None:
     """Print one line of text (escaped, no markup) on stdout or `console`."""
     (console or out).print(Text(printable(message), style=style), highlight=False, soft_wrap=True)
+
+
+def tell(data: Any) -> None:
+    """The notes and warnings of a result on stderr (with ``--json``: they stay in it too).
+
+    They are found under the keys ``notes`` and ``warnings`` of the result
+    and of the blocks and runs inside it (``aero.warnings``, ``runs[i].warnings``).
+    """
+    for kind, text in dict.fromkeys(messages(data)):
+        if kind == "warnings":
+            warn(text)
+        else:
+            say(f"note: {text}", console=err)
+
+
+def messages(data: Any, depth: int = 0) -> list[tuple[str, str]]:
+    """``(notes|warnings, text)`` of a result dict, three levels deep, in order."""
+    found: list[tuple[str, str]] = []
+    items = data.items() if isinstance(data, dict) else enumerate(data)
+    for key, value in items:
+        if key in ("notes", "warnings") and isinstance(value, list):
+            found += [(key, text) for text in value if isinstance(text, str)]
+        elif depth < 3 and (
+            isinstance(value, dict)
+            or (isinstance(value, list) and value and isinstance(value[0], dict))
+        ):
+            found += messages(value, depth + 1)
+    return found
 
 
 #: Request fields whose flag is not ``--field-name``.
@@ -237,11 +263,11 @@ def failure_text(exc: NumericalError | WriteFailed) -> str:
     return f"numerical failure: {one_line(exc)}"
 
 
-def open_session(ref: str, overrides: list[str] | None) -> Session:
+def open_session(ref: str, overrides: Sequence[str] | None) -> Session:
     return open_session_file(ref, overrides)[0]
 
 
-def open_session_file(ref: str, overrides: list[str] | None) -> tuple[Session, Path]:
+def open_session_file(ref: str, overrides: Sequence[str] | None) -> tuple[Session, Path]:
     """The session and its file; the stored results dropped on load are warned about."""
     session, path = guarded(lambda: load_session(ref, overrides or ()))
     for warning in load_warnings(session):
@@ -253,6 +279,44 @@ def refuse_input(output: str | None, inputs: dict[Path, str], flag_name: str) ->
     """Exit 2 when `output` is one of the `inputs` (the session file, a table it reads)."""
     if output is not None:
         guarded(lambda: check_output(output, inputs, flag_name))
+
+
+def check_figure(figure: str | None, inputs: dict[Path, str]) -> None:
+    """Before any work: ``--figure`` is an .svg or .png file and none of the `inputs`."""
+    if figure is None:
+        return
+    refuse_input(figure, inputs, "--figure")  # first: an input is the worse mistake
+    figure_guard(lambda: check_figure_path(figure))
+
+
+def figures(panels: Sequence[Panel], *, plot: bool, figure: str | None, title: str) -> None:
+    """The command's figures: drawn in the terminal (`plot`) and written to `figure`.
+
+    One list of panels serves both, so the file holds what the terminal shows.
+    """
+    if plot:
+        for draw, args in panels:
+            show_figure(draw, *args)
+    if figure is not None:
+        save_panels(figure, panels, title)
+
+
+def save_panels(figure: str, panels: Sequence[Panel], title: str) -> None:
+    """Write `panels` to `figure` (SVG or PNG by its suffix) and say so on stderr."""
+    from flaptui.figures import save_figure  # matplotlib is imported only when drawing
+
+    written = figure_guard(lambda: save_figure(figure, panels, title=title))
+    say(f"wrote {written}", console=err)
+
+
+def figure_guard(work: Callable[[], T]) -> T:
+    """`guarded` for the figure writer, whose problems name ``figure``: ``--figure`` here."""
+    try:
+        return work()
+    except InputError as exc:
+        raise fail("\n".join(f"--figure: {p.message}" for p in exc.problems), 2) from None
+    except WriteFailed as exc:
+        raise fail(failure_text(exc), 1) from None
 
 
 def show_figure(draw: Callable[..., None], *args: Any) -> None:
@@ -268,21 +332,27 @@ def print_json(data: Any) -> None:
 
 def run(
     name: str,
-    params: Session,
+    params: Any,
     request: Request,
     *,
     bar: bool = True,
     flags: dict[str, str] | None = None,
+    **options: Any,
 ) -> Any:
-    """Run a job of the registry with a progress bar; errors become exit codes.
+    """Run a job of the registry with progress on stderr; errors become exit codes.
 
     ``flags`` names the options of this command that differ from the field
-    names (``simulate --speed`` sets the field ``speeds``).
+    names (``simulate --speed`` sets the field ``speeds``); ``options`` go to
+    `run_job` (``cancel``).
     """
     if not bar:
-        return guarded(lambda: run_job(name, params, request), request, flags)
+        return guarded(lambda: run_job(name, params, request, **options), request, flags)
+    job = JOBS.get(name)
     return guarded(
-        lambda: with_progress(lambda p: run_job(name, params, request, progress=p)),
+        lambda: with_progress(
+            lambda p: run_job(name, params, request, progress=p, **options),
+            job.command if job else name,
+        ),
         request,
         flags,
     )
@@ -298,14 +368,56 @@ def rich_table(title: str, columns: tuple[str, ...], rows: list[tuple[str, ...]]
     return table
 
 
-def with_progress(work: Callable[[Callable[[int, int, str], None]], T]) -> T:
-    """Run `work(progress)` with a progress bar on stderr (only when it is a terminal).
+class StageLog:
+    """Progress for a log or a pipe: one line per stage of the job, then the time it took.
 
-    A log or a pipe gets no bar: a transient bar leaves an empty line behind
-    there, and an error must be one line.
+    A stage is the engine's message with its numbers left out ("U = 45 m/s"
+    and "U = 50 m/s" are one stage): a line is printed the first time a stage
+    is met, and again when `HEARTBEAT` seconds have passed without a line
+    (the text then is new), so a log shows where a long run is without a
+    line per tick.
     """
-    if not err.is_terminal:
+
+    HEARTBEAT = 10.0  # s
+
+    def __init__(self, command: str) -> None:
+        self.command = command
+        self.start = self.printed = time.monotonic()
+        self.stages: set[str] = set()
+        self.text: str | None = None
+        self.lines = 0
+
+    def __call__(self, done: int, total: int, message: str) -> None:
+        text = one_line(message)
+        if not text or text == self.text:
+            return
+        stage = re.sub(r"\d+(\.\d+)?", "#", text)
+        now = time.monotonic()
+        if stage not in self.stages or now - self.printed >= self.HEARTBEAT:
+            say(f"{self.command}: {text}", console=err)
+            self.printed, self.lines = now, self.lines + 1
+        self.stages.add(stage)
+        self.text = text
+
+    def close(self) -> None:
+        if self.lines:
+            say(f"{self.command}: done in {time.monotonic() - self.start:.1f} s", console=err)
+
+
+def with_progress(work: Callable[[Callable[[int, int, str], None]], T], command: str) -> T:
+    """Run `work(progress)` with progress on stderr, unless ``--quiet``.
+
+    A terminal gets a transient rich bar; a log or a pipe gets a line per
+    stage (`StageLog`, each line led by `command`): a bar there would leave
+    an empty line behind, and an error must stay one line.
+    """
+    if STATE["quiet"]:
         return work(lambda done, total, message: None)
+    if not err.is_terminal:
+        log = StageLog(command)
+        result = work(log)
+        log.close()
+        return result
     from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 
     # The description is the engine's message: shown as text, never read as markup.
@@ -319,38 +431,45 @@ def with_progress(work: Callable[[Callable[[int, int, str], None]], T]) -> T:
         return work(progress)
 
 
-DesignOpt = Annotated[
-    str | None, typer.Option(help="section | diagonal | fe (default control.design).")
-]
-FlapsOpt = Annotated[
-    int | None, typer.Option("--flaps", help="Number of flapped elements (overrides flaps.count).")
-]
-CoverageOpt = Annotated[
-    float | None, typer.Option(help="Fraction of the main span fitted with flaps.")
-]
-GammaFactorOpt = Annotated[
-    float | None,
-    typer.Option(help="Design level gamma = factor * gamma_min (default control.gamma_factor)."),
-]
-OrderOpt = Annotated[
-    str | None,
-    typer.Option(
-        help="Reduce the controller to this order (balanced truncation), or none for the "
-        "full controller (default control.order).",
-        metavar="N|none",
-    ),
-]
-
-
 def order_value(order: str | None) -> str | None:
     """``--order``: a number or ``none``; the old ``0`` still means none, with a warning."""
     if order is not None and order.strip() == "0":
-        err.print(
+        say(
             "warning: --order 0 is deprecated; use --order none for the full controller",
-            highlight=False,
+            console=err,
         )
         return "none"
     return order
+
+
+def design_choices(
+    flaps: int | None, coverage: float | None, gamma_factor: float | None, order: str | None
+) -> dict[str, Any]:
+    """The request fields every control command shares (`core.jobs.DesignChoices`)."""
+    return {
+        "flaps": flaps,
+        "coverage": coverage,
+        "gamma_factor": gamma_factor,
+        "order": order_value(order),
+    }
+
+
+def evaluated(request: type[Request], controller: str | None, feedback: str | None) -> dict:
+    """The request fields of ``--controller FILE`` and ``--feedback`` (a controller
+    designed elsewhere, evaluated instead of designed), where the request has them."""
+    given = {"controller": controller, "feedback": feedback}
+    fields = request.fields()
+    for name, value in given.items():
+        if value is not None and name not in fields:
+            raise fail(
+                f"{flag(name)}: not available yet (the {request.__name__} has no {name})", 2
+            )
+    return {name: value for name, value in given.items() if name in fields}
+
+
+def with_controller(inputs: dict[Path, str], controller: str | None) -> dict[Path, str]:
+    """The inputs of a command, with the ``--controller`` file: no output may replace it."""
+    return inputs if controller is None else {**inputs, Path(controller): "the --controller file"}
 
 
 def words_gamma(value: float | None) -> str:
@@ -369,156 +488,22 @@ def key_overrides(values: dict[str, Any]) -> list[str]:
 # The commands live in modules of their own, one per family; importing them
 # registers them on `app` in this order (the order of `flaptui --help`).
 from flaptui import cli_analyses, cli_control, cli_assessment, cli_operation  # noqa: E402, F401, I001
+from flaptui import cli_study  # noqa: E402, F401
 
 
-@app.command()
-def study(
-    session: SessionArg,
-    vary: Annotated[
-        list[str] | None,
-        typer.Option(
-            "--vary",
-            help="KEY=V1,V2,... or KEY=a:b:c (repeatable; the grid is their product).",
-            metavar="KEY=VALUES",
-        ),
-    ] = None,
-    design: DesignOpt = None,
-    speeds: Annotated[
-        str | None, typer.Option(help="Design speeds start:stop:step (m/s).")
-    ] = None,
-    target_gamma: Annotated[
-        float | None, typer.Option(help="Robustness target (default control.target_gamma).")
-    ] = None,
-    envelope: Annotated[
-        bool,
-        typer.Option(
-            "--envelope",
-            help="Each point also runs the operating envelope: its speed_limit and "
-            "limited_by join the record (a minute or two per point on a long bridge).",
-        ),
-    ] = False,
-    workers: Annotated[
-        int | None, typer.Option(help="Local worker processes (default: one per core).", min=1)
-    ] = None,
-    scheduler: Annotated[
-        str | None,
-        typer.Option(help="Dask scheduler address tcp://host:port (or DASK_SCHEDULER_ADDRESS)."),
-    ] = None,
-    out_file: Annotated[
-        str | None, typer.Option("--out", help="Results file (default: SESSION.study.jsonl).")
-    ] = None,
-    resume: Annotated[
-        bool, typer.Option(help="Skip the points already in the results file.")
-    ] = False,
-    overwrite: Annotated[
-        bool,
-        typer.Option(
-            help="Start afresh over the finished points of the results file (the old file "
-            "is kept as a dated backup)."
-        ),
-    ] = False,
-    json_out: JsonOpt = False,
-    plot: PlotOpt = True,
-    set_: SetOpt = None,
-) -> None:
-    """A grid of design variants run as independent tasks on Dask (local or a cluster)."""
-    import signal
-    import threading
-
-    from core.session import absolute_file_paths, apply_overrides, read_session_data
-    from core.study import default_results_path
-
-    # Raw data: a base that only becomes valid through --vary is a study too.
-    data, path = guarded(lambda: read_session_data(session))
-    base = guarded(lambda: apply_overrides(data, set_ or ()))
-    base = absolute_file_paths(base, path.parent)  # a point is validated on a worker
-    base, warnings = clean_results(base)
-    for warning in warnings:
-        warn(warning)
-    target = out_file or str(default_results_path(path))
-    refuse_input(target, inputs_of(base, path), "--out")
-    request = StudyRequest(
-        varies=tuple(vary or ()),
-        design=design,
-        speeds=speeds,
-        target_gamma=target_gamma,
-        envelope=envelope or None,
-        out_path=target,
-        workers=workers,
-        scheduler=scheduler,
-        resume=resume,
-        overwrite=overwrite,
-    )
-    cancel = threading.Event()
-    previous = signal.signal(signal.SIGINT, lambda *_: cancel.set())
-    try:
-        result = guarded(
-            lambda: with_progress(
-                lambda p: run_job("study", base, request, progress=p, cancel=cancel)
-            ),
-            request,
-        )
-    finally:
-        signal.signal(signal.SIGINT, previous)
-    data_out = result.to_dict()
-    for note in data_out.get("notes") or []:
-        say(f"note: {note}", console=err)
-    if json_out:
-        print_json(data_out)
-        stopped(data_out)
-        return
-    varied = data_out["varied"]
-    rows = []
-    for point in data_out["points"]:
-        values = [str(point["params"].get(k)) for k in varied]
-        rows.append(
-            (
-                *values,
-                "" if point.get("flutter") is None else f"{point['flutter']:.2f}",
-                "" if point.get("divergence") is None else f"{point['divergence']:.2f}",
-                "none" if point.get("target_speed") is None else f"{point['target_speed']:.2f}",
-                *(envelope_cells(point) if envelope else ()),
-                point.get("status", "pending"),
-                (point.get("error") or "")[:60],
-            )
-        )
-    out.print(
-        rich_table(
-            f"{data_out['done']} of {data_out['total']} points, results in {target}",
-            (
-                *varied,
-                "flutter",
-                "divergence",
-                "target speed",
-                *(("speed limit", "limited by") if envelope else ()),
-                "status",
-                "error",
-            ),
-            rows,
-        )
-    )
-    if plot:
-        show_figure(plots.study_targets, data_out)
-    stopped(data_out)
+def show_version(value: bool) -> None:
+    if value:
+        sys.stdout.write(f"flaptui {__version__}\n")
+        raise typer.Exit()
 
 
-def envelope_cells(point: dict[str, Any]) -> tuple[str, str]:
-    """A study point's operating envelope: its speed limit (m/s) and what limits it."""
-    limit = point.get("speed_limit")
-    return ("none" if limit is None else f"{limit:.2f}", str(point.get("limited_by") or ""))
+def need_terminal() -> None:
+    """Exit 2 at once when the app could not be used: stdin or stdout is not a terminal
+    (piped, cron, CI), where it would wait for keys nobody types."""
+    from flaptui.entry import NO_TERMINAL, has_terminal
 
-
-def stopped(study_data: dict[str, Any]) -> None:
-    """A cancelled study exits 130 and one whose workers all died 1, after what it kept."""
-    if study_data.get("cancelled"):
-        say("stopped: the finished points are kept; --resume continues", console=err)
-        raise typer.Exit(130)
-    if study_data.get("workers_lost"):
-        say(
-            "error: every worker died; the finished points are kept; --resume continues",
-            console=err,
-        )
-        raise typer.Exit(1)
+    if not has_terminal():
+        raise fail(NO_TERMINAL, 2)
 
 
 @app.callback(invoke_without_command=True)
@@ -532,32 +517,48 @@ def default(
             help="Show the traceback of an unexpected error (for a bug report).",
         ),
     ] = False,
+    quiet: Annotated[
+        bool,
+        typer.Option("--quiet", "-q", help="No progress on stderr (warnings and errors stay)."),
+    ] = False,
+    version: Annotated[
+        bool,
+        typer.Option(
+            "--version", callback=show_version, is_eager=True, help="Print the version and exit."
+        ),
+    ] = False,
 ) -> None:
     """Without a command: open the app on the last session (Great Belt the first time)."""
-    STATE["debug"] = debug
+    STATE["debug"], STATE["quiet"] = debug, quiet
     if ctx.invoked_subcommand is None:
+        need_terminal()
         run_app(None)
 
 
 @app.command()
 def tui(
     session: Annotated[
-        str | None, typer.Argument(help="Session file or bundled name (default: the last one).")
+        str | None,
+        typer.Argument(
+            help="Session file or bundled name (default: the last one).", metavar="SESSION"
+        ),
     ] = None,
+    set_: SetOpt = None,
 ) -> None:
     """Open the interactive design assistant."""
+    need_terminal()
     path = None
     if session is not None:
-        from core.session import resolve_session_path
+        # Loaded once here so a wrong path or --set exits 2 before the app starts.
+        path = open_session_file(session, set_)[1]
+    run_app(path, set_)
 
-        path = guarded(lambda: resolve_session_path(session))
-    run_app(path)
 
-
-def run_app(path: Any) -> None:
+def run_app(path: Any, overrides: Sequence[str] | None = None) -> None:
+    """Run the app on `path` (None: the last session) with the ``--set`` `overrides`."""
     from flaptui.app import FlaptuiApp
 
-    FlaptuiApp(path).run()
+    FlaptuiApp(path, overrides=tuple(overrides or ())).run()
 
 
 @app.command()
@@ -574,81 +575,6 @@ def schema(
         print_json(modal_file_schema())
         return
     print_json(json_schema())
-
-
-@app.command("import-modes")
-def import_modes_command(
-    modal_file: Annotated[
-        str, typer.Argument(help="A flaptui-modal JSON file (docs/modal-format.md).")
-    ],
-    session: Annotated[str, typer.Option("--session", help="The session file to create.")],
-    name: Annotated[
-        str | None, typer.Option(help="The session's name (default: the file's).")
-    ] = None,
-    mass: Annotated[
-        float | None,
-        typer.Option(help="Deck mass per length, kg/m (section.mass), if the file gives none."),
-    ] = None,
-    inertia: Annotated[
-        float | None,
-        typer.Option(
-            help="Deck mass moment of inertia per length, kg m^2/m (section.inertia), "
-            "if the file gives none."
-        ),
-    ] = None,
-    damping: Annotated[
-        float | None,
-        typer.Option(
-            help="Damping ratio of the modes the file gives none (bridge.damping_ratio)."
-        ),
-    ] = None,
-    force: Annotated[
-        bool, typer.Option("--force", help="Replace an existing session file.")
-    ] = False,
-    json_out: Annotated[bool, typer.Option("--json", help="Print the result as JSON.")] = False,
-) -> None:
-    """Check a modal file from another FE program and create a session around it."""
-    from core.jobs import import_modes
-
-    result = guarded(
-        lambda: import_modes(
-            modal_file,
-            session,
-            name=name,
-            mass=mass,
-            inertia=inertia,
-            damping_ratio=damping,
-            overwrite=force,
-        )
-    )
-    for text in result["warnings"]:
-        warn(text)
-    if json_out:
-        print_json(result)
-        return
-    deck = result["deck"]
-    say(
-        f"{modal_file}: {len(result['modes'])} modes on {deck['nodes']} nodes, "
-        f"{len(deck['span_bounds'])} spans, b = {deck['half_chord']:g} m, "
-        f"m = {deck['mass_per_length']:g} kg/m, I = {deck['inertia_per_length']:g} kg m^2/m"
-    )
-    rows = [
-        [
-            m["label"],
-            m["kind"],
-            m["symmetry"] or "",
-            f"{m['frequency_hz']:.4f}",
-            f"{m['damping_ratio']:.2%}",
-            "yes" if m["used"] else "no",
-        ]
-        for m in result["modes"]
-    ]
-    out.print(
-        rich_table("modes", ("mode", "kind", "symmetry", "f (Hz)", "damping", "deck load"), rows)
-    )
-    for note in result["notes"]:
-        say(note)
-    say(f"wrote {result['session']} (bridge.modal_file = {result['modal_file']})")
 
 
 def main() -> None:

@@ -2,49 +2,29 @@
 ``plant``, ``report`` and ``diff``.
 
 Thin wrappers over the jobs (`core.jobs`), registered on the one typer app of
-`flaptui.cli` (which imports this module) with its guards and printing.
+`flaptui.cli` (which imports this module) with its guards and printing.  Each
+command's figures are one list of panels (`*_panels`), drawn in the terminal
+and written by ``--figure``.
 """
 
 from __future__ import annotations
 
 import sys
-from typing import (
-    Annotated,
-    Any,
-)
+from typing import Annotated, Any
 
 import typer
-from rich.table import (
-    Table,
-)
-from rich.text import (
-    Text,
-)
+from rich.table import Table
+from rich.text import Text
 
-from core.errors import (
-    WriteFailed,
-)
-from core.jobs import (
-    ModesRequest,
-    PlantRequest,
-    ReportRequest,
-    StabilityRequest,
-)
-from core.session import (
-    Session,
-    inputs_of,
-)
-from flaptui import (
-    plots,
-)
+from core.jobs import ModesRequest, PlantRequest, ReportRequest, StabilityRequest
+from core.session import Session, inputs_of
+from flaptui import plots
 from flaptui.cli import (
-    JsonOpt,
-    PlotOpt,
-    SessionArg,
-    SetOpt,
+    Panel,
     app,
+    check_figure,
     err,
-    fail,
+    figures,
     guarded,
     open_session,
     open_session_file,
@@ -54,45 +34,72 @@ from flaptui.cli import (
     rich_table,
     run,
     say,
-    show_figure,
+    tell,
     warn,
 )
-from flaptui.text import (
-    one_line,
-    printable,
+from flaptui.cli_options import (
+    CsvOutOpt,
+    FigureOpt,
+    JsonOpt,
+    PlotOpt,
+    SessionArg,
+    SetOpt,
+    choice_option,
+    speeds_option,
 )
+from flaptui.text import printable
 
 
 @app.command()
 def modes(
     session: SessionArg,
     count: Annotated[
-        int | None, typer.Option(help="Modes of each kind (default analysis.mode_count).", min=1)
+        int | None,
+        typer.Option(help="Modes of each kind (default analysis.mode_count).", min=1, metavar="N"),
     ] = None,
     export: Annotated[
         str | None,
         typer.Option(
             help="Also write the modal model (the analysis.aero_modes lowest modes of each "
             "kind, docs/modal-format.md) to this JSON file, for another program or a review.",
+            metavar="FILE",
         ),
     ] = None,
     json_out: JsonOpt = False,
     plot: PlotOpt = True,
+    figure: FigureOpt = None,
     set_: SetOpt = None,
 ) -> None:
     """Natural modes of the bridge: frequency, period, kind and symmetry."""
     params, path = open_session_file(session, set_)
-    refuse_input(export, inputs_of(params, path), "--export")
+    inputs = inputs_of(params, path)
+    refuse_input(export, inputs, "--export")
+    check_figure(figure, inputs)
     result = run("modes", params, ModesRequest(count=count, export=export), bar=False)
     if export is not None:
         say(f"wrote the modal model to {export}", console=err)
+    panels = modes_panels(result)
     if json_out:
+        figures(panels, plot=False, figure=figure, title=f"{params.name}: natural modes")
+        tell(result.to_dict())
         print_json(result.to_dict())
         return
-    show_modes(params, result, plot)
+    show_modes(params, result)
+    figures(panels, plot=plot, figure=figure, title=f"{params.name}: natural modes")
 
 
-def show_modes(params: Session, result: Any, plot: bool) -> None:
+def modes_panels(result: Any) -> list[Panel]:
+    """The shapes of the three lowest modes of each kind, one figure per kind."""
+    data = result.to_dict()
+    panels: list[Panel] = []
+    for kind in ("vertical", "torsional", "lateral"):
+        picked = [m.index for m in result.modes if m.kind == kind][:3]
+        if picked:
+            panels.append((plots.mode_shapes, (data, picked)))
+    return panels
+
+
+def show_modes(params: Session, result: Any) -> None:
     where = f"from {result.source}" if result.source else f"{result.dof} structural DOF"
     table = rich_table(
         f"{params.name}: natural modes ({where})",
@@ -116,45 +123,55 @@ def show_modes(params: Session, result: Any, plot: bool) -> None:
             + " Hz",
             highlight=False,
         )
-    if plot:
-        for kind in ("vertical", "torsional", "lateral"):
-            picked = [m.index for m in result.modes if m.kind == kind][:3]
-            if picked:
-                show_figure(plots.mode_shapes, result.to_dict(), picked)
 
 
 @app.command()
 def stability(
     session: SessionArg,
     model: Annotated[
-        str | None, typer.Option(help="section | fe (default analysis.model).")
+        str | None,
+        choice_option(StabilityRequest, "model", "The bridge model (default analysis.model)."),
     ] = None,
     aero: Annotated[
         str | None,
-        typer.Option(help="thin-aerofoil | flutter-derivatives (default aero.theory)."),
+        choice_option(StabilityRequest, "theory", "The aerodynamic theory (default aero.theory)."),
     ] = None,
-    speeds: Annotated[
-        str | None,
-        typer.Option(help="start:stop:step in m/s, stop included (default analysis.speeds)."),
-    ] = None,
+    speeds: Annotated[str | None, speeds_option("analysis.speeds")] = None,
     json_out: JsonOpt = False,
     plot: PlotOpt = True,
-    csv: Annotated[
-        str | None, typer.Option(help="Write the branches (speed, frequency, damping) to CSV.")
-    ] = None,
+    figure: FigureOpt = None,
+    csv: CsvOutOpt = None,
     set_: SetOpt = None,
 ) -> None:
-    """Flutter and divergence speeds, root locus, frequency and damping against wind speed."""
+    """Flutter and divergence speeds, root locus, frequency and damping against wind speed.
+
+    --out FILE.csv writes the branches (speed, frequency, damping).
+    """
     params, path = open_session_file(session, set_)
-    refuse_input(csv, inputs_of(params, path), "--csv")
+    inputs = inputs_of(params, path)
+    refuse_input(csv, inputs, "--out")
+    check_figure(figure, inputs)
     request = StabilityRequest(model=model, theory=aero, speeds=speeds)
     result = run("stability", params, request)
     if csv:
         guarded(lambda: write_branches_csv(result, csv))
+        say(f"wrote {csv}", console=err)
+    data = result.to_dict()
+    title = f"{params.name}: stability ({result.model} model)"
+    panels: list[Panel] = [
+        (plots.root_locus, (data,)),
+        (plots.frequency_vs_speed, (data,)),
+        (plots.damping_vs_speed, (data,)),
+    ]
+    if result.critical:
+        panels.append((plots.crossing_shape, (data, 0)))
     if json_out:
-        print_json(result.to_dict())
+        figures(panels, plot=False, figure=figure, title=title)
+        tell(data)
+        print_json(data)
         return
-    show_stability(params, result, plot)
+    show_stability(params, result)
+    figures(panels, plot=plot, figure=figure, title=title)
 
 
 def write_branches_csv(result: Any, path: str) -> None:
@@ -169,7 +186,7 @@ def write_branches_csv(result: Any, path: str) -> None:
     write_atomic(path, "\n".join(lines) + "\n")
 
 
-def show_stability(params: Session, result: Any, plot: bool) -> None:
+def show_stability(params: Session, result: Any) -> None:
     table = rich_table(
         f"{params.name}: critical speeds ({result.model}, {result.aero['theory']}, "
         f"{result.states} states)",
@@ -187,44 +204,68 @@ def show_stability(params: Session, result: Any, plot: bool) -> None:
         )
     else:
         say(f"no flutter or divergence between {result.speeds[0]:g} and {result.speeds[-1]:g} m/s")
-    if plot:
-        data = result.to_dict()
-        show_figure(plots.root_locus, data)
-        show_figure(plots.frequency_vs_speed, data)
-        show_figure(plots.damping_vs_speed, data)
-        if result.critical:
-            show_figure(plots.crossing_shape, data, 0)
+
+
+#: The plant command's own names of its request fields (a signal, not a file).
+PLANT_FLAGS = {"input": "--input-signal", "output": "--output-signal"}
 
 
 @app.command()
 def plant(
     session: SessionArg,
     speed: Annotated[
-        float | None, typer.Option(help="Wind speed (m/s; default control.plant_speed).")
+        float | None,
+        typer.Option(help="Wind speed (m/s; default control.plant_speed).", metavar="M/S"),
     ] = None,
-    model: Annotated[str | None, typer.Option(help="fe (default) | section.")] = None,
+    model: Annotated[
+        str | None, choice_option(PlantRequest, "model", "The bridge model (default fe).")
+    ] = None,
     export: Annotated[
-        str | None, typer.Option(help="Write A, B, C, D and names to FILE.npz or FILE.mat.")
+        str | None,
+        typer.Option(help="Write A, B, C, D and names to FILE.npz or FILE.mat.", metavar="FILE"),
     ] = None,
-    input_: Annotated[
-        str, typer.Option("--input", help="Input of the plotted response (name or index).")
+    input_signal: Annotated[
+        str,
+        typer.Option(
+            "--input-signal", help="Input of the plotted response (name or index).", metavar="NAME"
+        ),
     ] = "0",
-    output: Annotated[
-        str, typer.Option(help="Output of the plotted response (name or index).")
+    output_signal: Annotated[
+        str,
+        typer.Option(
+            "--output-signal",
+            help="Output of the plotted response (name or index).",
+            metavar="NAME",
+        ),
     ] = "0",
     json_out: JsonOpt = False,
     plot: PlotOpt = True,
+    figure: FigureOpt = None,
     set_: SetOpt = None,
 ) -> None:
     """The open-loop flap control plant: order, signals, poles, a frequency response."""
     params, path = open_session_file(session, set_)
-    refuse_input(export, inputs_of(params, path), "--export")
-    request = PlantRequest(speed=speed, model=model, input=input_, output=output, export=export)
-    result = run("plant", params, request, bar=False)
-    if json_out:
-        print_json(result.to_dict())
-        return
+    inputs = inputs_of(params, path)
+    refuse_input(export, inputs, "--export")
+    check_figure(figure, inputs)
+    request = PlantRequest(
+        speed=speed, model=model, input=input_signal, output=output_signal, export=export
+    )
+    result = run("plant", params, request, bar=False, flags=PLANT_FLAGS)
     data = result.to_dict()
+    title = f"{params.name}: {data['model']} plant at {data['speed']:g} m/s"
+    panels: list[Panel] = [(plots.plant_poles, (data,)), (plots.plant_response, (data,))]
+    if json_out:
+        figures(panels, plot=False, figure=figure, title=title)
+        tell(data)
+        print_json(data)
+        return
+    show_plant(params, result, data)
+    figures(panels, plot=plot, figure=figure, title=title)
+
+
+def show_plant(params: Session, result: Any, data: dict[str, Any]) -> None:
+    """The plant's order and signals, its least damped poles, the export and the notes."""
     unstable = data["unstable"]
     out.print(
         Text.assemble(
@@ -257,58 +298,74 @@ def plant(
         say(f"exported to {result.export} (A, B, C, D, names; positive feedback u = K y)")
     for note in data["notes"]:
         say(f"note: {note}")
-    if plot:
-        show_figure(plots.plant_poles, data)
-        show_figure(plots.plant_response, data)
 
 
 @app.command()
 def report(
     session: SessionArg,
-    output: Annotated[
+    out_file: Annotated[
         str | None,
-        typer.Option("-o", "--output", help="Write to FILE.md or FILE.html (default: stdout)."),
+        typer.Option(
+            "-o",
+            "--out",
+            help="Write to FILE.md or FILE.html (default: Markdown on stdout).",
+            metavar="FILE",
+        ),
     ] = None,
     compute: Annotated[
         bool, typer.Option("--compute", help="Run the missing or out-of-date results first.")
     ] = False,
     set_: SetOpt = None,
 ) -> None:
-    """A design-review document of a saved session (Markdown, or HTML)."""
-    from core.session import write_atomic
-    from flaptui.report import build_report, to_html, to_markdown
+    """A design-review document of a saved session: Markdown on stdout, or a file.
+
+    -o FILE.html is one self-contained page (its figures inline as SVG, real
+    tables); -o FILE.md is Markdown with its figures as SVG files in
+    FILE_figures/ beside it.
+    """
+    from flaptui.report import build_report, figures_folder, to_markdown, write_report
 
     params, path = open_session_file(session, set_)
-    refuse_input(output, inputs_of(params, path), "--output")
+    inputs = inputs_of(params, path)
+    refuse_input(out_file, inputs, "--out")
     outcome = run("report", params, ReportRequest(compute=compute))
     params, computed = outcome.session, outcome.computed
     blocks = build_report(params, str(path), computed)
-    as_html = output is not None and output.lower().endswith((".html", ".htm"))
-    text = to_html(blocks) if as_html else to_markdown(blocks)
-    if output is None:
-        sys.stdout.write(text)
+    if out_file is None:
+        sys.stdout.write(to_markdown(blocks))
         return
     try:
-        write_atomic(output, text)
-    except WriteFailed as exc:
-        lost = f"; the computed results ({', '.join(computed)}) were not saved" if computed else ""
-        raise fail(f"{one_line(exc)}{lost}", 1) from None
+        written = guarded(lambda: write_report(blocks, out_file, inputs=inputs, name="--out"))
+    except typer.Exit:
+        if computed:  # the error is printed; say what else was lost
+            say(f"the computed results ({', '.join(computed)}) were not saved", console=err)
+        raise
+    figure_words = (
+        f" and {len(written) - 1} figures in {figures_folder(out_file)}"
+        if len(written) > 1
+        else ""
+    )
     say(
-        f"wrote {output}" + (f" (computed: {', '.join(computed)})" if computed else ""),
+        f"wrote {written[0]}{figure_words}"
+        + (f" (computed: {', '.join(computed)})" if computed else ""),
         console=err,
     )
 
 
 @app.command()
 def diff(
-    a: Annotated[str, typer.Argument(help="First session (file or bundled name).")],
-    b: Annotated[str, typer.Argument(help="Second session.")],
+    a: Annotated[str, typer.Argument(help="First session (file or bundled name).", metavar="A")],
+    b: Annotated[str, typer.Argument(help="Second session.", metavar="B")],
     json_out: JsonOpt = False,
+    set_: SetOpt = None,
 ) -> None:
-    """Parameters that differ between two sessions, and their results side by side."""
+    """Parameters that differ between two sessions, and their results side by side.
+
+    --set applies to both sessions (what a change does to two variants).
+    """
     from core.review import diff_sessions
 
-    first, second = open_session(a, None), open_session(b, None)
+    first, second = open_session(a, set_), open_session(b, set_)
     result = diff_sessions(first, second)
     if json_out:
         print_json(result.to_dict())

@@ -2,16 +2,15 @@
 ``layout``, ``simulate`` and ``buffeting``.
 
 Thin wrappers over the jobs (`core.jobs`), registered on the one typer app of
-`flaptui.cli` (which imports this module) with its guards, options and printing.
+`flaptui.cli` (which imports this module) with its guards, options and
+printing.  Each command's figures are one list of panels, drawn in the
+terminal and written by ``--figure``.
 """
 
 from __future__ import annotations
 
 import math
-from typing import (
-    Annotated,
-    Any,
-)
+from typing import Annotated, Any
 
 import typer
 
@@ -23,29 +22,19 @@ from core.jobs import (
     SimulationRequest,
     robust_export_names,
 )
-from core.session import (
-    Session,
-    check_outputs_in,
-    inputs_of,
-)
-from flaptui import (
-    plots,
-)
+from core.session import Session, check_outputs_in, inputs_of
+from flaptui import buffeting_plots, plots
 from flaptui.cli import (
-    CoverageOpt,
-    DesignOpt,
-    FlapsOpt,
-    GammaFactorOpt,
-    JsonOpt,
-    OrderOpt,
-    PlotOpt,
-    SessionArg,
-    SetOpt,
+    Panel,
     app,
+    check_figure,
+    design_choices,
+    err,
+    evaluated,
     fail,
+    figures,
     guarded,
     key_overrides,
-    open_session,
     open_session_file,
     order_value,
     out,
@@ -54,28 +43,56 @@ from flaptui.cli import (
     rich_table,
     run,
     say,
-    show_figure,
+    tell,
     warn,
+    with_controller,
     words_gamma,
 )
+from flaptui.cli_options import (
+    ControllerOpt,
+    CoverageOpt,
+    CsvOutOpt,
+    FeedbackOpt,
+    FigureOpt,
+    FlapsOpt,
+    GammaFactorOpt,
+    JsonOpt,
+    OrderOpt,
+    PlotOpt,
+    SessionArg,
+    SetOpt,
+    SpeedOpt,
+    TargetGammaOpt,
+    choice_option,
+    speeds_option,
+)
+
+
+def design_option(request: type, default: str) -> Any:
+    """``--design`` of a command whose request field ``design`` sets session key `default`."""
+    return choice_option(request, "design", f"The controller design (default {default}).")
 
 
 @app.command()
 def robust(
     session: SessionArg,
-    design: DesignOpt = None,
+    design: Annotated[str | None, design_option(RobustRequest, "control.design")] = None,
     flaps: FlapsOpt = None,
     coverage: CoverageOpt = None,
     gamma_factor: GammaFactorOpt = None,
     order: OrderOpt = None,
-    speeds: Annotated[
-        str | None, typer.Option(help="start:stop:step (m/s), stop included.")
-    ] = None,
+    speeds: Annotated[str | None, speeds_option("control.speeds")] = None,
+    controller: ControllerOpt = None,
+    feedback: FeedbackOpt = None,
     json_out: JsonOpt = False,
     plot: PlotOpt = True,
+    figure: FigureOpt = None,
     export: Annotated[
         str | None,
-        typer.Option(help="Folder for plant_U{speed}.npz and controller_U{speed}.npz."),
+        typer.Option(
+            help="Folder for plant_U{speed} and controller_U{speed} (.npz and .mat).",
+            metavar="DIR",
+        ),
     ] = None,
     set_: SetOpt = None,
 ) -> None:
@@ -84,22 +101,32 @@ def robust(
     Positive feedback, as in the paper: u = K y, gamma = ||[K; I](I - P K)^-1 [P I]||.
     """
     params, path = open_session_file(session, set_)
+    inputs = with_controller(inputs_of(params, path), controller)
+    check_figure(figure, inputs)
     request = RobustRequest(
         design=design,
         speeds=speeds,
-        flaps=flaps,
-        coverage=coverage,
-        gamma_factor=gamma_factor,
-        order=order_value(order),
         export_dir=export,
+        **design_choices(flaps, coverage, gamma_factor, order),
+        **evaluated(RobustRequest, controller, feedback),
     )
     if export is not None:
         names = guarded(lambda: robust_export_names(params, request), request)
-        guarded(lambda: check_outputs_in(export, names, inputs_of(params, path), "--export"))
+        guarded(lambda: check_outputs_in(export, names, inputs, "--export"))
     data = run("robust", params, request).to_dict()
+    title = f"{params.name}: robustness against wind speed"
+    panels: list[Panel] = [(plots.robustness, ([data],))]
     if json_out:
+        figures(panels, plot=False, figure=figure, title=title)
+        tell(data)
         print_json(data)
         return
+    show_robust(params, data, export)
+    figures(panels, plot=plot, figure=figure, title=title)
+
+
+def show_robust(params: Session, data: dict[str, Any], export: str | None) -> None:
+    """The table of gamma against speed, the open loop's speeds, the notes, the export."""
     columns = ["speed (m/s)", "gamma", "gamma_min", "gamma (design level)", "controller order"]
     reduced = data["gamma_reduced"]
     if reduced is not None:
@@ -125,37 +152,34 @@ def robust(
         say(f"note: {note}")
     if export:
         say(f"exported {len(data['exported'])} files to {export}")
-    if plot:
-        show_figure(plots.robustness, [data])
 
 
 @app.command()
 def controller(
     session: SessionArg,
-    speed: Annotated[
-        float | None, typer.Option(help="Wind speed (m/s; default control.plant_speed).")
-    ] = None,
-    design: DesignOpt = None,
+    speed: SpeedOpt = None,
+    design: Annotated[str | None, design_option(ControllerRequest, "control.design")] = None,
     flaps: FlapsOpt = None,
     coverage: CoverageOpt = None,
     gamma_factor: GammaFactorOpt = None,
     order: OrderOpt = None,
     json_out: JsonOpt = False,
     plot: PlotOpt = True,
+    figure: FigureOpt = None,
     set_: SetOpt = None,
 ) -> None:
     """The controller designed at one speed: its magnitude map and main entries."""
-    params = open_session(session, set_)
+    params, path = open_session_file(session, set_)
+    check_figure(figure, inputs_of(params, path))
     request = ControllerRequest(
-        speed=speed,
-        design=design,
-        flaps=flaps,
-        coverage=coverage,
-        gamma_factor=gamma_factor,
-        order=order_value(order),
+        speed=speed, design=design, **design_choices(flaps, coverage, gamma_factor, order)
     )
     data = run("controller", params, request).to_dict()
+    title = f"{params.name}: controller at {data['speed']:g} m/s"
+    panels: list[Panel] = [(plots.magnitude_map, (data,)), (plots.controller_entries, (data,))]
     if json_out:
+        figures(panels, plot=False, figure=figure, title=title)
+        tell(data)
         print_json(data)
         return
     designed = data["design"]
@@ -164,32 +188,35 @@ def controller(
         f"{designed['controller_order']}, gamma {words_gamma(designed['gamma'])}; "
         "positive feedback u = K y"
     )
-    if plot:
-        show_figure(plots.magnitude_map, data)
-        show_figure(plots.controller_entries, data)
+    figures(panels, plot=plot, figure=figure, title=title)
 
 
 @app.command()
 def layout(
     session: SessionArg,
     counts: Annotated[
-        str | None, typer.Option(help="Flap counts, e.g. 5,11,19 (default control.layout_counts).")
+        str | None,
+        typer.Option(
+            "--flaps",
+            help="Flap counts to compare, e.g. 5,11,19 (default control.layout_counts).",
+            metavar="N,N,...",
+        ),
     ] = None,
-    speeds: Annotated[str | None, typer.Option(help="start:stop:step (m/s).")] = None,
-    target_gamma: Annotated[
-        float | None, typer.Option(help="Robustness target (default control.target_gamma).")
-    ] = None,
+    speeds: Annotated[str | None, speeds_option("control.speeds")] = None,
+    target_gamma: TargetGammaOpt = None,
     design: Annotated[
-        str | None, typer.Option(help="fe | diagonal (default control.layout_design, fe).")
+        str | None, design_option(LayoutRequest, "control.layout_design, fe")
     ] = None,
     gamma_factor: GammaFactorOpt = None,
     order: OrderOpt = None,
     json_out: JsonOpt = False,
     plot: PlotOpt = True,
+    figure: FigureOpt = None,
     set_: SetOpt = None,
 ) -> None:
     """Flap-layout study: up to which wind speed each flap count keeps gamma below a target."""
-    params = open_session(session, set_)
+    params, path = open_session_file(session, set_)
+    check_figure(figure, inputs_of(params, path))
     request = LayoutRequest(
         counts=counts,
         speeds=speeds,
@@ -198,8 +225,12 @@ def layout(
         gamma_factor=gamma_factor,
         order=order_value(order),
     )
-    data = run("layout", params, request).to_dict()
+    data = run("layout", params, request, flags={"counts": "--flaps"}).to_dict()
+    title = f"{params.name}: flap layout"
+    panels: list[Panel] = [(plots.layout, (data,))]
     if json_out:
+        figures(panels, plot=False, figure=figure, title=title)
+        tell(data)
         print_json(data)
         return
     rows = [
@@ -218,8 +249,7 @@ def layout(
             rows,
         )
     )
-    if plot:
-        show_figure(plots.layout, data)
+    figures(panels, plot=plot, figure=figure, title=title)
 
 
 @app.command()
@@ -227,15 +257,19 @@ def simulate(
     session: SessionArg,
     speed: Annotated[
         float | None,
-        typer.Option(help="Wind speed (m/s); default every speed of simulation.speeds."),
+        typer.Option(
+            help="Wind speed (m/s); default every speed of simulation.speeds.", metavar="M/S"
+        ),
     ] = None,
     design: Annotated[
-        str | None, typer.Option(help="fe | diagonal (default simulation.design, fe).")
+        str | None, design_option(SimulationRequest, "simulation.design, fe")
     ] = None,
     flaps: FlapsOpt = None,
     coverage: CoverageOpt = None,
     order: OrderOpt = None,
-    duration: Annotated[float | None, typer.Option(help="Simulated time (s).")] = None,
+    duration: Annotated[
+        float | None, typer.Option(help="Simulated time (s).", metavar="SECONDS")
+    ] = None,
     turbulence: Annotated[
         bool | None,
         typer.Option(
@@ -248,7 +282,8 @@ def simulate(
         int | None,
         typer.Option(
             help="Seed of the turbulent wind field: same seed, same wind "
-            "(default simulation.seed)."
+            "(default simulation.seed).",
+            metavar="N",
         ),
     ] = None,
     storm: Annotated[
@@ -257,6 +292,7 @@ def simulate(
             "--storm",
             help="U0:U1:T: a storm whose mean wind ramps from U0 to U1 (m/s) over T s "
             "(then holds), with the scheduled controller (as `flaptui storm`).",
+            metavar="U0:U1:T",
         ),
     ] = None,
     scheduled: Annotated[
@@ -267,11 +303,15 @@ def simulate(
             "highest mean wind (default storm.scheduled).",
         ),
     ] = None,
+    controller: ControllerOpt = None,
+    feedback: FeedbackOpt = None,
     json_out: JsonOpt = False,
     csv: Annotated[
-        str | None, typer.Option(help="Write the histories to CSV (one speed).")
+        str | None,
+        typer.Option("--out", help="Write the histories to FILE.csv (one speed).", metavar="FILE"),
     ] = None,
     plot: PlotOpt = True,
+    figure: FigureOpt = None,
     set_: SetOpt = None,
 ) -> None:
     """Open- and closed-loop response from an initial twist (2 deg at mid-span), or under
@@ -286,14 +326,16 @@ def simulate(
 
         if storm is None:
             raise fail("--scheduled/--fixed: give --storm U0:U1:T (or use flaptui storm)", 2)
-        for given, flag in (
+        for given, name in (
             (speed, "--speed"),
             (design, "--design"),
             (order, "--order"),
-            (csv, "--csv"),
+            (csv, "--out"),
+            (controller, "--controller"),
+            (feedback, "--feedback"),
         ):
             if given is not None:
-                raise fail(f"{flag}: not for a storm (--storm simulates the scheduled design)", 2)
+                raise fail(f"{name}: not for a storm (--storm simulates the scheduled design)", 2)
         storm_command(
             session,
             storm=storm,
@@ -306,27 +348,40 @@ def simulate(
             gamma_factor=None,
             json_out=json_out,
             plot=plot,
+            figure=figure,
             set_=set_,
         )
         return
     keys = {"simulation.turbulence": turbulence, "simulation.seed": seed}
     params, path = open_session_file(session, [*(set_ or ()), *key_overrides(keys)])
-    refuse_input(csv, inputs_of(params, path), "--csv")
+    inputs = with_controller(inputs_of(params, path), controller)
+    refuse_input(csv, inputs, "--out")
+    check_figure(figure, inputs)
     request = SimulationRequest(
         speeds=None if speed is None else [speed],
         design=design,
-        flaps=flaps,
-        coverage=coverage,
-        order=order_value(order),
         duration=duration,
+        **design_choices(flaps, coverage, None, order),
+        **evaluated(SimulationRequest, controller, feedback),
     )
     if csv and speed is None and len(params.simulation.speeds) != 1:
-        raise fail("--csv: give one --speed (the file holds one run)", 2)
+        raise fail("--out: give one --speed (the file holds one run)", 2)
     result = run("simulation", params, request, flags={"speeds": "--speed"}).to_dict()
     runs = result["runs"]
     if csv:
         guarded(lambda: write_histories_csv(runs[0], csv))
+        say(f"wrote {csv}", console=err)
+    title = f"{params.name}: response at " + ", ".join(f"{r['speed']:g}" for r in runs) + " m/s"
+    panels: list[Panel] = []
+    for data in runs:
+        panels += [
+            (plots.time_histories, (data, "pitch_mid_deg")),
+            (plots.time_histories, (data, "heave_mid")),
+            (plots.flap_histories, (data,)),
+        ]
     if json_out:
+        figures(panels, plot=False, figure=figure, title=title)
+        tell(result)
         print_json(runs[0] if speed is not None else result)
         return
     for data in runs:
@@ -341,10 +396,7 @@ def simulate(
             say(f"  {key}: {value}")
         say_actuator(data)
         say_turbulence(data.get("turbulence"))
-        if plot:
-            show_figure(plots.time_histories, data, "pitch_mid_deg")
-            show_figure(plots.time_histories, data, "heave_mid")
-            show_figure(plots.flap_histories, data)
+    figures(panels, plot=plot, figure=figure, title=title)
 
 
 def say_actuator(data: dict[str, Any]) -> None:
@@ -409,12 +461,10 @@ def say_turbulence(turbulence: dict[str, Any] | None) -> None:
 def buffeting(
     session: SessionArg,
     model: Annotated[
-        str | None, typer.Option(help="section | fe (default buffeting.model).")
-    ] = None,
-    speeds: Annotated[
         str | None,
-        typer.Option(help="start:stop:step in m/s, stop included (default buffeting.speeds)."),
+        choice_option(BuffetingRequest, "model", "The bridge model (default buffeting.model)."),
     ] = None,
+    speeds: Annotated[str | None, speeds_option("buffeting.speeds")] = None,
     closed_loop: Annotated[
         bool | None,
         typer.Option(
@@ -425,22 +475,18 @@ def buffeting(
     ] = None,
     design: Annotated[
         str | None,
-        typer.Option(
-            help="fe | diagonal: the bridge's closed-loop design (default buffeting.design; "
-            "the section model uses its own)."
-        ),
+        design_option(BuffetingRequest, "buffeting.design; the section model uses its own"),
     ] = None,
     flaps: FlapsOpt = None,
     coverage: CoverageOpt = None,
     gamma_factor: GammaFactorOpt = None,
     order: OrderOpt = None,
+    controller: ControllerOpt = None,
+    feedback: FeedbackOpt = None,
     json_out: JsonOpt = False,
-    csv: Annotated[
-        str | None,
-        typer.Option(
-            help="Write one row per speed to CSV (RMS and peaks; heave m, pitch rad, flaps deg)."
-        ),
-    ] = None,
+    plot: PlotOpt = True,
+    figure: FigureOpt = None,
+    csv: CsvOutOpt = None,
     set_: SetOpt = None,
 ) -> None:
     """RMS and peak response of the deck to turbulence (the wind block), open and closed loop.
@@ -451,27 +497,55 @@ def buffeting(
     does not exist: the open loop at and above its flutter or divergence
     speed, the closed loop where no stabilising controller was found;
     closed_loop is null without --closed-loop, along_span for the section.
+    --out FILE.csv writes one row per speed (RMS and peaks; heave m, pitch
+    rad, flaps deg).
     """
     params, path = open_session_file(session, set_)
-    refuse_input(csv, inputs_of(params, path), "--csv")
+    inputs = with_controller(inputs_of(params, path), controller)
+    refuse_input(csv, inputs, "--out")
+    check_figure(figure, inputs)
     request = BuffetingRequest(
         model=model,
         speeds=speeds,
         closed_loop=closed_loop,
         design=design,
-        flaps=flaps,
-        coverage=coverage,
-        gamma_factor=gamma_factor,
-        order=order_value(order),
+        **design_choices(flaps, coverage, gamma_factor, order),
+        **evaluated(BuffetingRequest, controller, feedback),
     )
     result = run("buffeting", params, request)
     if csv:
         guarded(lambda: write_rows_csv(result.summary_rows(), csv))
+        say(f"wrote {csv}", console=err)
     data = result.to_dict()
+    title = f"{params.name}: buffeting"
+    panels = buffeting_panels(data)
     if json_out:
+        figures(panels, plot=False, figure=figure, title=title)
+        tell(data)
         print_json(data)
         return
     show_buffeting(params, data)
+    figures(panels, plot=plot, figure=figure, title=title)
+
+
+def buffeting_panels(data: dict[str, Any]) -> list[Panel]:
+    """As the app's buffeting tab: RMS pitch and heave against speed, the flap demand of
+    the closed loop, and the spectra and RMS along the span at the highest open-loop speed."""
+    panels: list[Panel] = [
+        (buffeting_plots.rms_vs_speed, (data, "pitch")),
+        (buffeting_plots.rms_vs_speed, (data, "heave")),
+    ]
+    if isinstance(data.get("closed_loop"), dict):
+        panels.append((buffeting_plots.flap_demand, (data,)))
+    if (data.get("spectra") or {}).get("speeds"):
+        index = buffeting_plots.spectrum_speed_index(data)
+        panels += [
+            (buffeting_plots.response_spectra, (data, index, "pitch")),
+            (buffeting_plots.response_spectra, (data, index, "heave")),
+        ]
+        if isinstance(data.get("along_span"), dict):
+            panels.append((buffeting_plots.rms_along_span, (data, index)))
+    return panels
 
 
 def show_buffeting(params: Session, data: dict[str, Any]) -> None:

@@ -16,17 +16,12 @@ import typer
 
 from core.errors import InputError, Problem
 from core.jobs import EnvelopeRequest, ScheduleRequest, StormRequest
-from core.session import Session
+from core.session import Session, inputs_of
 from flaptui import envelope_plots, operation_plots
 from flaptui.cli import (
-    CoverageOpt,
-    FlapsOpt,
-    GammaFactorOpt,
-    JsonOpt,
-    PlotOpt,
-    SessionArg,
-    SetOpt,
     app,
+    check_figure,
+    figures,
     guarded,
     open_session_file,
     out,
@@ -34,12 +29,26 @@ from flaptui.cli import (
     rich_table,
     run,
     say,
-    show_figure,
+    tell,
+)
+from flaptui.cli_options import (
+    CoverageOpt,
+    FigureOpt,
+    FlapsOpt,
+    GammaFactorOpt,
+    JsonOpt,
+    PlotOpt,
+    SessionArg,
+    SetOpt,
+    choice_option,
+    speeds_option,
 )
 
 FeDesignOpt = Annotated[
     str | None,
-    typer.Option(help="fe (the only design a schedule has: the bridge's observer form)."),
+    choice_option(
+        ScheduleRequest, "design", "The design (a schedule has one: the bridge's observer form)."
+    ),
 ]
 StormOpt = Annotated[
     str | None,
@@ -47,6 +56,7 @@ StormOpt = Annotated[
         "--storm",
         help="U0:U1:T: the mean wind ramps from U0 to U1 (m/s) over T s, then holds "
         "(default the storm block).",
+        metavar="U0:U1:T",
     ),
 ]
 ScheduledOpt = Annotated[
@@ -65,11 +75,15 @@ TurbulenceOpt = Annotated[
     ),
 ]
 SeedOpt = Annotated[
-    int | None, typer.Option(help="Seed of the wind field (default simulation.seed).")
+    int | None,
+    typer.Option(help="Seed of the wind field (default simulation.seed).", metavar="N"),
 ]
 DurationOpt = Annotated[
     float | None,
-    typer.Option(help="Simulated time (s); the mean holds after the ramp (default the ramp)."),
+    typer.Option(
+        help="Simulated time (s); the mean holds after the ramp (default the ramp).",
+        metavar="SECONDS",
+    ),
 ]
 
 
@@ -93,18 +107,39 @@ def parse_storm(text: str | None) -> tuple[float | None, float | None, float | N
     return u0, u1, ramp
 
 
-def show_result(params: Session, data: dict[str, Any], kind: str, title: str, plot: bool) -> None:
-    """A result's table, words, notes and figure: ``{kind}_table``, ``{kind}_words`` and
-    the figure ``{kind}`` of its plotting module (kind ``schedule``, ``storm``, ``envelope``)."""
+def show_result(
+    params: Session,
+    data: dict[str, Any],
+    kind: str,
+    title: str,
+    *,
+    json_out: bool,
+    plot: bool,
+    figure: str | None,
+) -> None:
+    """A result's table, words, notes and figure (or its JSON): ``{kind}_table``,
+    ``{kind}_words`` and the figure ``{kind}`` of its plotting module (kind
+    ``schedule``, ``storm``, ``envelope``)."""
     module = envelope_plots if kind == "envelope" else operation_plots
+    panels = [(getattr(module, kind), (data,))]
+    title = f"{params.name}: {title}"
+    if json_out:
+        figures(panels, plot=False, figure=figure, title=title)
+        tell(data)
+        print_json(data)
+        return
     header, *rows = getattr(module, f"{kind}_table")(data)
-    out.print(rich_table(f"{params.name}: {title}", header, rows))
+    out.print(rich_table(title, header, rows))
     for line in getattr(module, f"{kind}_words")(data):
         say(line)
     for note in data.get("notes", []):
         say(f"note: {note}")
-    if plot:
-        show_figure(getattr(module, kind), data)
+    figures(panels, plot=plot, figure=figure, title=title)
+
+
+def shown(json_out: bool, plot: bool, figure: str | None) -> dict[str, Any]:
+    """How `show_result` shows a result: the output options of the command."""
+    return {"json_out": json_out, "plot": plot, "figure": figure}
 
 
 def storm_command(
@@ -120,11 +155,13 @@ def storm_command(
     gamma_factor: float | None,
     json_out: bool,
     plot: bool,
+    figure: str | None,
     set_: list[str] | None,
 ) -> None:
     """What ``storm`` and ``simulate --storm`` do."""
     start, end, ramp = guarded(lambda: parse_storm(storm))
-    params, _ = open_session_file(session, set_)
+    params, path = open_session_file(session, set_)
+    check_figure(figure, inputs_of(params, path))
     request = StormRequest(
         start_speed=start,
         end_speed=end,
@@ -139,10 +176,7 @@ def storm_command(
     )
     flags = {"start_speed": "--storm", "end_speed": "--storm", "ramp_s": "--storm"}
     data = run("storm", params, request, flags=flags).to_dict()
-    if json_out:
-        print_json(data)
-        return
-    show_result(params, data, "storm", "storm simulation", plot)
+    show_result(params, data, "storm", "storm simulation", **shown(json_out, plot, figure))
 
 
 @app.command("storm")
@@ -158,6 +192,7 @@ def storm_(
     gamma_factor: GammaFactorOpt = None,
     json_out: JsonOpt = False,
     plot: PlotOpt = True,
+    figure: FigureOpt = None,
     set_: SetOpt = None,
 ) -> None:
     """A storm: the mean wind ramps up over minutes, turbulence on top, the aeroelastic
@@ -181,6 +216,7 @@ def storm_(
         gamma_factor=gamma_factor,
         json_out=json_out,
         plot=plot,
+        figure=figure,
         set_=set_,
     )
 
@@ -189,11 +225,7 @@ def storm_(
 def schedule(
     session: SessionArg,
     speeds: Annotated[
-        str | None,
-        typer.Option(
-            help="Design speeds: start:stop:step or a comma list (m/s); default "
-            "control.schedule.speeds, else the default grid."
-        ),
+        str | None, speeds_option("control.schedule.speeds, else the default grid")
     ] = None,
     design: FeDesignOpt = None,
     flaps: FlapsOpt = None,
@@ -209,6 +241,7 @@ def schedule(
     ] = True,
     json_out: JsonOpt = False,
     plot: PlotOpt = True,
+    figure: FigureOpt = None,
     set_: SetOpt = None,
 ) -> None:
     """One controller for every wind speed: the bridge's central controllers in observer
@@ -216,7 +249,8 @@ def schedule(
     the frozen-speed checks between the design speeds (stable, the robustness index,
     beside the pointwise design's: the cost of scheduling).
     """
-    params, _ = open_session_file(session, set_)
+    params, path = open_session_file(session, set_)
+    check_figure(figure, inputs_of(params, path))
     request = ScheduleRequest(
         speeds=speeds,
         design=design,
@@ -226,10 +260,15 @@ def schedule(
         pointwise=pointwise,
     )
     data = run("schedule", params, request).to_dict()
-    if json_out:
-        print_json(data)
-        return
-    show_result(params, data, "schedule", "controller schedule", plot)
+    show_result(
+        params,
+        data,
+        "schedule",
+        "controller schedule",
+        json_out=json_out,
+        plot=plot,
+        figure=figure,
+    )
 
 
 @app.command()
@@ -241,13 +280,11 @@ def envelope(
     gamma_factor: GammaFactorOpt = None,
     speeds: Annotated[
         str | None,
-        typer.Option(
-            help="Mean wind speeds: start:stop:step or a comma list (m/s); default "
-            "envelope.speeds, else 15 over the schedule's design speeds."
-        ),
+        speeds_option("envelope.speeds, else 15 over the schedule's design speeds"),
     ] = None,
     json_out: JsonOpt = False,
     plot: PlotOpt = True,
+    figure: FigureOpt = None,
     set_: SetOpt = None,
 ) -> None:
     """The operating envelope: at each mean wind speed every criterion against its limit
@@ -259,15 +296,15 @@ def envelope(
     A criterion that cannot be evaluated at a speed counts as failed there, with
     its reason.
     """
-    params, _ = open_session_file(session, set_)
+    params, path = open_session_file(session, set_)
+    check_figure(figure, inputs_of(params, path))
     request = EnvelopeRequest(
         design=design, flaps=flaps, coverage=coverage, gamma_factor=gamma_factor, speeds=speeds
     )
     data = run("envelope", params, request).to_dict()
-    if json_out:
-        print_json(data)
-        return
-    show_result(params, data, "envelope", "operating envelope", plot)
+    show_result(
+        params, data, "envelope", "operating envelope", json_out=json_out, plot=plot, figure=figure
+    )
 
 
 __all__ = ["parse_storm", "show_result", "storm_command"]

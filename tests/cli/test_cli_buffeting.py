@@ -154,7 +154,7 @@ def test_bad_values_exit_2_naming_the_key(args, named):
 def test_csv_one_row_per_speed_and_never_over_the_session(tmp_path):
     out = tmp_path / "rms.csv"
     args = ("buffeting", "great-belt", "--model", "section", "--speeds", "70:90:10")
-    result = invoke(*args, "--closed-loop", "--csv", str(out), "--json")
+    result = invoke(*args, "--closed-loop", "--out", str(out), "--json")
     assert result.exit_code == 0, result.output
     data = json.loads(result.stdout)
     rows = list(csv.DictReader(out.read_text().splitlines()))
@@ -169,8 +169,8 @@ def test_csv_one_row_per_speed_and_never_over_the_session(tmp_path):
     session = tmp_path / "gb.json"
     data_text = bundled_path("great-belt").read_text()
     session.write_text(data_text)
-    refused = invoke("buffeting", str(session), "--model", "section", "--csv", str(session))
-    assert refused.exit_code == 2 and "--csv" in refused.stderr
+    refused = invoke("buffeting", str(session), "--model", "section", "--out", str(session))
+    assert refused.exit_code == 2 and "--out" in refused.stderr
     assert session.read_text() == data_text
 
 

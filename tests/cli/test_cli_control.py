@@ -59,7 +59,7 @@ def test_layout_and_simulate():
         [
             "layout",
             "long-span-2400",
-            "--counts",
+            "--flaps",
             "5,11",
             "--speeds",
             "60:66:6",

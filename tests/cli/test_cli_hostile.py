@@ -397,9 +397,10 @@ def symlink_to(path: Path) -> str:
 
 OUTPUTS = [
     # (case, session file name, args after the session, flag named, how the output is given)
-    ("report -o", "s.json", ["report"], ["-o"], "--output"),
-    ("stability --csv", "s.json", ["stability", "--no-plot"], ["--csv"], "--csv"),
-    ("simulate --csv", "s.json", ["simulate", "--speed", "60", "--no-plot"], ["--csv"], "--csv"),
+    ("report -o", "s.json", ["report"], ["-o"], "--out"),
+    ("stability --out", "s.json", ["stability", "--no-plot"], ["--out"], "--out"),
+    ("simulate --out", "s.json", ["simulate", "--speed", "60", "--no-plot"], ["--out"], "--out"),
+    ("stability --figure", "s.svg", ["stability", "--no-plot"], ["--figure"], "--figure"),
     ("plant --export", "s.npz", ["plant", "--no-plot"], ["--export"], "--export"),
     ("study --out", "s.json", ["study", "--vary", "analysis.mode_count=4,6"], ["--out"], "--out"),
     (
@@ -451,9 +452,9 @@ def test_an_output_is_never_the_derivatives_table(tmp_path, base, monkeypatch):
     table = tmp_path / "derivatives.csv"
     table.write_text("K,H1\n")
     path = session_file(tmp_path, base, aero__derivatives_table="derivatives.csv")
-    result = runner.invoke(app, ["stability", str(path), "--csv", str(table), "--no-plot"])
+    result = runner.invoke(app, ["stability", str(path), "--out", str(table), "--no-plot"])
     assert result.exit_code == 2, (result.output, result.exception)
-    assert "aero.derivatives_table" in result.stderr and "--csv" in result.stderr
+    assert "aero.derivatives_table" in result.stderr and "--out" in result.stderr
     assert table.read_text() == "K,H1\n"
 
 
@@ -622,8 +623,10 @@ def test_a_file_that_cannot_be_written_exits_1_with_one_line(tmp_path, monkeypat
     def full(path, text):
         raise WriteFailed(str(path), "No space left on device")
 
+    # Every name the writer may be bound to (flaptui.report binds it at import).
     monkeypatch.setattr("core.session.write_atomic", full)
     monkeypatch.setattr("core.atomic.write_atomic", full)
+    monkeypatch.setattr("flaptui.report.write_atomic", full)
     result = runner.invoke(app, ["report", "great-belt", "-o", str(target)])
     assert result.exit_code == 1, result.output
     lines = [line for line in result.stderr.splitlines() if line.strip()]

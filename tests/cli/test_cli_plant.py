@@ -84,6 +84,8 @@ def test_plant_bad_requests_exit_2():
     assert "flaps.count" in result.stderr
     result = runner.invoke(app, ["plant", "great-belt", "--speed", "60", "--model", "wing"])
     assert result.exit_code == 2
-    result = runner.invoke(app, ["plant", "great-belt", "--speed", "60", "--input", "beta_x"])
+    result = runner.invoke(
+        app, ["plant", "great-belt", "--speed", "60", "--input-signal", "beta_x"]
+    )
     assert result.exit_code == 2
-    assert "--input" in result.stderr
+    assert "--input-signal" in result.stderr

@@ -23,7 +23,7 @@ def test_stability_json_section(tmp_path):
             "--speeds",
             "60:90:2",
             "--json",
-            "--csv",
+            "--out",
             str(csv),
         ],
     )
