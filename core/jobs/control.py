@@ -335,7 +335,7 @@ def _simulate_given(
     request = design_request(s, controller=given, **choices)
     designed = design_at(s, request, speed, cancel=cancel)
     check_cancel(cancel)
-    run = simulate_designed(s, designed, duration=s.simulation.duration)
+    run = simulate_designed(s, designed, duration=s.simulation.duration, cancel=cancel)
     if step:
         step(1, 1, f"simulated at {speed:g} m/s")
     return run

@@ -500,12 +500,12 @@ def simulate_designed(
     duration: float | None = None,
     time_step: float | None = None,
     twist_deg: float | None = None,
+    cancel: threading.Event | None = None,
 ) -> SimulationResult:
     """`simulate` with a controller already designed (`core.control.design_controller`).
 
-    ``designed`` must be a bridge design (``"fe"`` or ``"diagonal"``) of this
-    session; its reduced controller is simulated when it has one.  The flaps
-    are the ones of ``designed.plant``.
+    ``designed`` must be a bridge design (``"fe"`` or ``"diagonal"``) of this session;
+    its reduced controller is simulated when it has one, on the flaps of ``designed.plant``.
     """
     if designed.plant.model != "fe":
         raise InputError(
@@ -513,7 +513,7 @@ def simulate_designed(
         )
     d, dt, twist = _settings(session, duration, time_step, twist_deg)
     indices = [e.index for e in designed.plant.flapped_elements]
-    return _simulate(session, designed, indices, d, dt, math.radians(twist), 0.0)
+    return _simulate(session, designed, indices, d, dt, math.radians(twist), 0.0, cancel)
 
 
 def _simulate(

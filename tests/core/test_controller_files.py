@@ -17,7 +17,6 @@ All on the bundled 2400 m bridge, ``fe`` design, 11 flaps, 60 m/s.
 
 from __future__ import annotations
 
-import inspect
 from pathlib import Path
 
 import control as ct
@@ -244,10 +243,6 @@ def test_margins_and_faults_with_the_file_are_the_designs(session, exported):
         assert any("controller from controller_U60.mat" in n for n in given["notes"])
 
 
-@pytest.mark.skipif(
-    "controller" not in inspect.signature(core.run_buffeting).parameters,
-    reason="needs the seam run_buffeting(controller=...) in core/buffeting/analysis.py",
-)
 def test_buffeting_with_the_file_is_the_designs(session, exported):
     folder, _ = exported
     extra = {"speeds": "60:60:1", "design": "fe", "flaps": 11}
