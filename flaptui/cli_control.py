@@ -63,6 +63,7 @@ from flaptui.cli_options import (
     SetOpt,
     SpeedOpt,
     TargetGammaOpt,
+    WorkersOpt,
     choice_option,
     speeds_option,
 )
@@ -209,12 +210,34 @@ def layout(
     ] = None,
     gamma_factor: GammaFactorOpt = None,
     order: OrderOpt = None,
+    resolution: Annotated[
+        float | None,
+        typer.Option(
+            help="Resolve each limit speed to this by bisection inside the grid's bracket "
+            "(m/s; default 0.1).",
+            metavar="M/S",
+        ),
+    ] = None,
+    full_grid: Annotated[
+        bool,
+        typer.Option(
+            "--full-grid",
+            help="Design at every speed of the grid and interpolate (slower; the "
+            "method before the search).",
+        ),
+    ] = False,
+    workers: WorkersOpt = None,
     json_out: JsonOpt = False,
     plot: PlotOpt = True,
     figure: FigureOpt = None,
     set_: SetOpt = None,
 ) -> None:
-    """Flap-layout study: up to which wind speed each flap count keeps gamma below a target."""
+    """Flap-layout study: up to which wind speed each flap count keeps gamma below a target.
+
+    The limit is searched, not swept: the grid of --speeds brackets each
+    crossing and bisection resolves it to --resolution, designing only the
+    speeds the answer needs (listed in the output), in parallel processes.
+    """
     params, path = open_session_file(session, set_)
     check_figure(figure, inputs_of(params, path))
     request = LayoutRequest(
@@ -224,6 +247,9 @@ def layout(
         design=design,
         gamma_factor=gamma_factor,
         order=order_value(order),
+        resolution=resolution,
+        full_grid=full_grid or None,
+        workers=workers,
     )
     data = run("layout", params, request, flags={"counts": "--flaps"}).to_dict()
     title = f"{params.name}: flap layout"
@@ -237,18 +263,29 @@ def layout(
         (
             str(r["count"]),
             f"{r['coverage']:.0%}",
-            "none" if r["limit_speed"] is None else f"{r['limit_speed']:.1f}",
+            "none" if r["limit_speed"] is None else f"{r['limit_speed']:.2f}",
             r["limit_kind"],
+            ", ".join(f"{u:g}" for u in r["evaluated"]),
+            str(len(r["evaluated"]) + len(r["probes"])),
         )
         for r in data["rows"]
     ]
     out.print(
         rich_table(
             f"{params.name}: speed up to which gamma < {data['target_gamma']:g}",
-            ("flaps", "coverage", "limit speed (m/s)", "how read"),
+            (
+                "flaps",
+                "coverage",
+                "limit speed (m/s)",
+                "how read",
+                "grid speeds designed",
+                "designs",
+            ),
             rows,
         )
     )
+    for r in data["rows"]:
+        say(f"{r['count']} flaps: {r['note']}")
     figures(panels, plot=plot, figure=figure, title=title)
 
 

@@ -81,6 +81,10 @@ SpeedOpt = Annotated[
     float | None,
     typer.Option(help="Wind speed (m/s; default control.plant_speed).", metavar="M/S"),
 ]
+WorkersOpt = Annotated[
+    int | None,
+    typer.Option(help="Worker processes (default: one per core).", min=1, metavar="N"),
+]
 TargetGammaOpt = Annotated[
     float | None,
     typer.Option(help="Robustness target (default control.target_gamma).", metavar="GAMMA"),

@@ -37,6 +37,7 @@ from flaptui.cli_options import (
     SessionArg,
     SetOpt,
     TargetGammaOpt,
+    WorkersOpt,
     choice_option,
     speeds_option,
 )
@@ -67,9 +68,7 @@ def study(
             "limited_by join the record (a minute or two per point on a long bridge).",
         ),
     ] = False,
-    workers: Annotated[
-        int | None, typer.Option(help="Local worker processes (default: one per core).", min=1)
-    ] = None,
+    workers: WorkersOpt = None,
     scheduler: Annotated[
         str | None,
         typer.Option(

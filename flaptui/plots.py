@@ -578,8 +578,13 @@ def layout_label(row: dict) -> str:
 def layout(plt: Any, data: dict) -> None:
     """Gamma against speed for each flap count, with the target (flap-layout study)."""
     for row in data["rows"]:
-        label = layout_label(row)
-        _series(plt, data["speeds"], row["gamma"], label, marker="braille", log_y=True)
+        # the grid speeds the search designed (all of them with --full-grid)
+        designed = set(row.get("evaluated", data["speeds"]))
+        points = [
+            (u, g) for u, g in zip(data["speeds"], row["gamma"], strict=True) if u in designed
+        ]
+        xs, ys = [u for u, _ in points], [g for _, g in points]
+        _series(plt, xs, ys, layout_label(row), marker="braille", log_y=True)
     target = data["target_gamma"]
     if not _style().empty:
         plt.hline(target, "red")

@@ -244,7 +244,7 @@ def _child(
     os.dup2(devnull, 1)
     os.dup2(devnull, 2)
     os.close(devnull)
-    from core.study import blas_threads
+    from core.threads import blas_threads
 
     cancel = threading.Event()
     sender = _Sender(events)

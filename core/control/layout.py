@@ -6,6 +6,7 @@ robustness target (the reading rule of `limit_speed`).
 from __future__ import annotations
 
 import dataclasses
+import math
 import threading
 import time
 from collections.abc import Callable, Sequence
@@ -13,9 +14,10 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from core.control.costs import design_cost, open_loop_cost
+from core.control.limit_search import RESOLUTION, LimitSearch, Probe, probe_design
 from core.control.open_loop import OpenLoopCritical, open_loop_critical, open_loop_speeds
-from core.control.request import design_request, resolve_speeds
-from core.control.sweep import sweep_designs
+from core.control.pool import DesignPool
+from core.control.request import DesignRequest, design_request, resolve_speeds
 from core.errors import InputError, Problem
 from core.progress import Phases, Progress
 from core.progress import check_cancel as _check_cancel
@@ -35,16 +37,25 @@ class LayoutRow(Result):
     coverage : float
         Fraction of the main-span elements flapped.
     gamma : list of float or None
-        The implemented controller's index at each speed (reduced one when
-        ``order`` is set).
+        The implemented controller's index at each grid speed (reduced one
+        when ``order`` is set); ``None`` where it does not stabilise or where
+        the search did not need that speed (`evaluated`).
     gamma_min : list of float or None
     limit_speed : float or None
         Highest wind speed (m/s) up to which ``gamma <= target`` (reading
         rule in `limit_speed`); ``None`` when the lowest speed already fails.
     limit_kind : str
-        ``"interpolated"``, ``"last-speed"`` (next speed has no stabilising
-        controller), ``"whole-range"`` (target met at every speed: the limit
-        is at least the last speed) or ``"none"``.
+        ``"bisection"`` (the search: the highest speed shown to meet the
+        target, the crossing within the resolution above it),
+        ``"interpolated"`` or ``"last-speed"`` (``full_grid``: linear between
+        grid speeds, or the next speed has no stabilising controller),
+        ``"whole-range"`` (target met at every speed: the limit is at least
+        the last speed) or ``"none"``.
+    evaluated : list of float
+        The grid speeds designed (all of them with ``full_grid``).
+    probes : list of dict
+        The bisection designs: speed, passes, gamma (when measured),
+        gamma_min, gamma_design, ``by`` ("index" or "bound").
     """
 
     count: int
@@ -55,6 +66,8 @@ class LayoutRow(Result):
     limit_speed: float | None
     limit_kind: str
     note: str
+    evaluated: list[float] = field(default_factory=list)
+    probes: list[dict[str, Any]] = field(default_factory=list)
 
     def to_dict(self) -> dict[str, Any]:
         return dataclasses.asdict(self)
@@ -163,6 +176,9 @@ def layout_study(
     design: str | None = None,
     gamma_factor: float | None = None,
     order: int | None = None,
+    resolution: float = RESOLUTION,
+    full_grid: bool = False,
+    workers: int | None = None,
     progress: Progress | None = None,
     cancel: threading.Event | None = None,
     partial: Callable[[dict[str, Any]], None] | None = None,
@@ -186,6 +202,15 @@ def layout_study(
     gamma_factor, order
         As in `robust_sweep`; with ``order`` the reduced controller's index
         is the one judged.
+    resolution
+        Bisection resolution of each limit speed (m/s; `core.control.limit_search`):
+        the grid brackets the crossing, bisection resolves it.
+    full_grid
+        Design at every grid speed and read the limit by linear interpolation
+        (the method before the search; same answers within the grid's bracket).
+    workers
+        Processes designing in parallel (`core.control.pool`); default one per
+        core, 1 designs in this process.  The results do not depend on it.
     progress, cancel
         ``progress(done, total, text)`` through the open-loop sweep and after
         every design (``total`` in estimated CPU milliseconds,
@@ -215,12 +240,14 @@ def layout_study(
     values = resolve_speeds(session, speeds)
     _check_cancel(cancel)
     stop = max(values)
+    searches = [LimitSearch(values, target, resolution, full_grid) for _ in requests]
+    per_design = [design_cost(session, design, r.flaps.count) for r in requests]
+    guess = [_designs_guess(len(values), values, resolution, full_grid) for _ in requests]
     phases = Phases(
         progress,
-        [("open loop", open_loop_cost(session, "fe", len(open_loop_speeds(stop))))]
-        + [
-            (f"count {n}", len(values) * design_cost(session, design, r.flaps.count))
-            for n, r in enumerate(requests)
+        [
+            ("open loop", open_loop_cost(session, "fe", len(open_loop_speeds(stop)))),
+            ("designs", sum(g * c for g, c in zip(guess, per_design, strict=True))),  # budget
         ],
     )
     phases.report("open loop", 0, 1, "open-loop stability of the fe model")
@@ -228,7 +255,7 @@ def layout_study(
     critical = open_loop_critical(
         session, "fe", stop, progress=phases.part("open loop", "open loop: "), cancel=cancel
     )
-    rows: list[LayoutRow] = []
+    rows: dict[int, LayoutRow] = {}
     notes: list[str] = []
     n_main = _main_elements(session)
 
@@ -239,35 +266,84 @@ def layout_study(
             factor=requests[0].factor,
             order=requests[0].order,
             speeds=values,
-            rows=list(rows),
+            rows=[rows[n] for n in sorted(rows)],
             open_loop=critical,
             notes=list(notes),
-            timings={"total_s": round(time.perf_counter() - start, 4)},
+            timings={"total_s": round(time.perf_counter() - start, 4), "designs": designs},
         )
 
-    for n, request in enumerate(requests):
-        step = phases.part(f"count {n}", f"{request.flaps.count} flaps: ")
-        result = sweep_designs(session, request, values, None, None, step, cancel)
-        gamma = result.effective_gamma
-        limit, kind, note = limit_speed(values, gamma, target)
-        rows.append(
-            LayoutRow(
-                count=request.flaps.count,
-                coverage=round(request.flaps.count / n_main, 4),
-                elements=result.flapped_elements,
-                gamma=gamma,
-                gamma_min=result.gamma_min,
-                limit_speed=limit,
-                limit_kind=kind,
-                note=note,
-            )
+    def finish(n: int) -> None:
+        search, request = searches[n], requests[n]
+        limit, kind, note = search.answer()
+        probes = [*search.grid_probes.values(), *search.probes]
+        elements = next((list(p.elements) for p in probes if p.elements), [])
+        rows[n] = LayoutRow(
+            count=request.flaps.count,
+            coverage=round(request.flaps.count / n_main, 4),
+            elements=elements,
+            gamma=search.gamma(),
+            gamma_min=[
+                search.grid_probes[i].gamma_min if i in search.grid_probes else None
+                for i in range(len(values))
+            ],
+            limit_speed=limit,
+            limit_kind=kind,
+            note=note,
+            evaluated=search.evaluated(),
+            probes=[p.to_dict() for p in sorted(search.probes, key=lambda p: p.speed)],
         )
-        notes.extend(f"{request.flaps.count} flaps: {t}" for t in result.notes)
+        notes.extend(f"{request.flaps.count} flaps: {t}" for t in search.notes)
+        notes.extend(
+            f"{request.flaps.count} flaps: {p.speed:g} m/s: {p.note}" for p in probes if p.note
+        )
         if partial is not None:
-            pending = [r.flaps.count for r in requests[n + 1 :]]
+            pending = [r.flaps.count for k, r in enumerate(requests) if k not in rows]
             partial(result_so_far().to_dict() | {"pending": pending})
-    phases.finish(f"{len(rows)} flap counts at {len(values)} speeds")
+
+    designs, spent = 0, 0.0
+    budget = sum(g * c for g, c in zip(guess, per_design, strict=True))
+    with DesignPool(workers) as pool:
+        running: dict[Any, int] = {}
+        while len(rows) < len(requests):
+            active = [n for n in range(len(requests)) if n not in rows]
+            for n in active:
+                for speed, measure in searches[n].wanted():
+                    args = (session, requests[n], speed, target, measure)
+                    running[pool.submit(probe_design, *args)] = n
+            for n in active:
+                if searches[n].done:
+                    finish(n)
+            if not running:
+                continue
+            done = pool.completed(running, cancel)
+            for future in [f for f in running if f in done]:  # in the order asked
+                n = running.pop(future)
+                probe = future.result()
+                searches[n].record(probe)
+                designs += 1
+                spent += per_design[n]  # a design with more flaps costs more
+                words = _probe_words(requests[n], probe)
+                phases.report("designs", min(spent, budget), budget, words)
+    phases.finish(f"{len(rows)} flap counts, {designs} designs")
     return result_so_far()
+
+
+def _probe_words(request: DesignRequest, probe: Probe) -> str:
+    """``"11 flaps: fe design at 64.5 m/s: gamma 2.34"`` (or what decided it)."""
+    head = f"{request.flaps.count} flaps: {request.title} at {probe.speed:g} m/s"
+    if probe.gamma is not None:
+        return f"{head}: gamma {probe.gamma:.3g}"
+    if probe.by == "bound":
+        return f"{head}: " + ("meets" if probe.passes else "misses") + " the target (bounds)"
+    return f"{head}: no stabilising controller"
+
+
+def _designs_guess(count: int, grid: list[float], resolution: float, full_grid: bool) -> int:
+    """About how many designs a search takes (for the progress bar only)."""
+    if full_grid:
+        return count
+    width = (max(grid) - min(grid)) / max(1, count - 1)
+    return math.ceil(math.log2(count + 1)) + max(0, math.ceil(math.log2(width / resolution)))
 
 
 def _main_elements(session: Session) -> int:

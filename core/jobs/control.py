@@ -222,6 +222,18 @@ class LayoutRequest(Request):
     )
     gamma_factor: float | None = option(key="control.gamma_factor", doc="gamma / gamma_min")
     order: int | str | None = option(key="control.order", doc="reduced order, or none")
+    resolution: float | None = option(
+        spec=Spec(kind="float", unit="m/s", gt=0, le=10),
+        doc="bisection resolution of each limit speed (default 0.1 m/s)",
+    )
+    full_grid: bool | None = option(
+        spec=Spec(kind="bool"),
+        doc="design at every grid speed and interpolate (the method before the search)",
+    )
+    workers: int | None = option(
+        spec=Spec(kind="int", ge=1, le=1024),
+        doc="processes designing in parallel (default: one per core)",
+    )
 
 
 def _counts(s: Session) -> list[int]:
@@ -244,13 +256,18 @@ def layout(
 ):
     """The layout study; ``partial(data)`` gets the rows done after each flap count."""
     from core.control import layout_study
+    from core.control.limit_search import RESOLUTION
 
-    s = request.resolve(session).session
+    resolved = request.resolve(session)
+    s, o = resolved.session, resolved.options
     return layout_study(
         s,
         _counts(s),
         speeds=s.control.speeds.values(),
         target_gamma=s.control.target_gamma,
+        resolution=o["resolution"] or RESOLUTION,
+        full_grid=bool(o["full_grid"]),
+        workers=o["workers"],
         progress=progress,
         cancel=cancel,
         partial=partial,

@@ -17,6 +17,7 @@ from core.jobs import analyses, assessment, buffeting, control, operation, repor
 from core.jobs.request import Request
 from core.progress import Progress
 from core.session import Session
+from core.threads import one_blas_thread
 
 
 @dataclass(frozen=True)
@@ -211,6 +212,9 @@ def run_job(
                 f"job {name!r} takes a {job.request.__name__}, got {type(request).__name__}",
             )
         )
-    if job.partial:
-        return job.runner(session, request, progress=progress, cancel=cancel, partial=partial)
-    return job.runner(session, request, progress=progress, cancel=cancel)
+    # One BLAS thread: faster at our sizes for every job (core.threads), and
+    # the parallel designs of a layout run in processes instead.
+    with one_blas_thread():
+        if job.partial:
+            return job.runner(session, request, progress=progress, cancel=cancel, partial=partial)
+        return job.runner(session, request, progress=progress, cancel=cancel)

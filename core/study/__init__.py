@@ -16,7 +16,7 @@ Modules, lowest first:
 - `grid`: variations (`parse_vary`), the grid (`expand_grid`) and its checks
   (`check_grid`, `grid_error`).
 - `provenance`: point and study fingerprints, `engine_version`.
-- `blas`: one BLAS thread per point (`blas_threads`, through ``ctypes``).
+- one BLAS thread per point (`blas_threads`, from `core.threads`, through threadpoolctl).
 - `point`: one grid point, `run_point` (what a Dask worker runs).
 - `plan`: a checked study with its fingerprints (`plan_study`).
 - `store`: the JSON-lines results file (`ResultsFile`, `read_records`),
@@ -28,7 +28,7 @@ Modules, lowest first:
 Importing `core.study` pulls in neither Dask nor ``click``.
 """
 
-from core.study.blas import BLAS_ENV, blas_threads, current_blas_threads
+from core.threads import BLAS_ENV, blas_threads, current_blas_threads
 from core.study.cluster import local_cluster, worker_info
 from core.study.grid import (
     MAX_POINTS,

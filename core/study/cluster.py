@@ -18,7 +18,7 @@ import time
 from typing import Any
 
 from core.errors import InputError, Problem
-from core.study.blas import BLAS_ENV
+from core.threads import BLAS_ENV
 from core.study.point import error_text
 from core.study.provenance import engine_version
 from core.study.store import StudyResult

@@ -144,11 +144,12 @@ def test_the_layout_counts_every_flap_count_and_speed():
     run_job(
         "layout",
         session(*SMALL),
-        LayoutRequest(counts="3,5", speeds="60:70:10"),
+        LayoutRequest(counts="3,5", speeds="60:70:10", full_grid=True, workers=1),
         progress=record,
     )
     record.assert_honest()
-    # four designs after the open loop, a larger count's a little longer
+    # every grid speed (--full-grid): four designs after the open loop, a larger count's
+    # a little longer
     designs = [d for d, _, text in record.calls if "flaps: fe design" in text]
     assert len(designs) == 4
     first, second, third = np.diff(designs)
@@ -349,10 +350,17 @@ def test_layout_shows_each_flap_count_as_it_finishes():
     )
     final = result.to_dict()
     assert [len(p["rows"]) for p in parts] == [1, 2, 3]
-    assert [p["pending"] for p in parts] == [[5, 7], [7], []]
+    # the counts are searched side by side: each partial holds the rows finished so
+    # far (in the order given) and the counts still pending
+    for p in parts:
+        shown = [r["count"] for r in p["rows"]]
+        assert shown == sorted(shown, key=[3, 5, 7].index)
+        assert sorted(shown + p["pending"]) == [3, 5, 7]
+    assert parts[-1]["pending"] == []
     assert all(set(p) == set(final) | {"pending"} for p in parts)
     assert parts[-1]["rows"] == final["rows"]
-    assert parts[0]["rows"][0] == final["rows"][0]  # a row does not change once shown
+    first = parts[0]["rows"][0]  # a row does not change once shown
+    assert first == next(r for r in final["rows"] if r["count"] == first["count"])
     assert "pending" not in final
 
 

@@ -403,6 +403,7 @@ def test_layout_study_reads_off_the_smallest_layout(session):
         [5, 19],
         speeds=[62.0, ABOVE_DIVERGENCE],
         target_gamma=6.0,
+        full_grid=True,  # the reading rule on the grid (the search: test_limit_search.py)
         progress=lambda done, total, text: seen.append((done, total, text)),
     )
     strict_json(result)

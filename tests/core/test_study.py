@@ -369,23 +369,19 @@ def test_run_point_records_failures(base, monkeypatch):
 
 def test_blas_threads_limit_and_restore():
     import numpy as np
+    from threadpoolctl import threadpool_info, threadpool_limits
 
-    from core.study.blas import _openblas_controls, current_blas_threads
+    from core.threads import current_blas_threads
 
     np.dot(np.ones((4, 4)), np.ones(4))  # numpy's OpenBLAS is loaded
-    controls = _openblas_controls()
-    before = [get() for get, _ in controls]
-    for _, put in controls:
-        put(2)
-    try:
+    assert any(i["user_api"] == "blas" for i in threadpool_info())
+    with threadpool_limits(limits=2, user_api="blas"):
+        env = os.environ.get("OPENBLAS_NUM_THREADS")
         with blas_threads(1):
-            assert os.environ["OPENBLAS_NUM_THREADS"] == "1"
-            assert current_blas_threads() in (1, None)
-            assert all(get() == 1 for get, _ in controls)
-        assert all(get() == 2 for get, _ in controls) or not controls
-    finally:
-        for (_, put), n in zip(controls, before, strict=True):
-            put(n)
+            assert os.environ["OPENBLAS_NUM_THREADS"] == "1"  # for the child processes
+            assert current_blas_threads() == 1
+        assert current_blas_threads() == min(2, os.cpu_count() or 1)
+        assert os.environ.get("OPENBLAS_NUM_THREADS") == env
 
 
 # --------------------------------------------------------------------------

@@ -1,0 +1,132 @@
+"""Independent designs in parallel processes: the cores of one machine.
+
+A robust design at one speed is a few dense eigenvalue and Riccati problems of
+100-300 states, too small for threads to help (`core.threads`) and heavy
+enough (about 0.8 s) that a process per core pays off at once.  `DesignPool`
+runs module-level functions with picklable arguments in ``workers``
+processes, each limited to one BLAS thread, or in this process when
+``workers`` is 1 (the same function, so the same numbers).
+
+On Linux the workers are forked: they start in milliseconds and inherit the
+caches the parent already holds (the modal model of the open-loop sweep).
+Elsewhere they are spawned (macOS and Windows cannot fork safely).
+"""
+
+from __future__ import annotations
+
+import concurrent.futures as cf
+import contextlib
+import multiprocessing
+import os
+import sys
+import threading
+from collections.abc import Callable, Iterable, Iterator
+from concurrent.futures.process import BrokenProcessPool
+from typing import Any
+
+from core.errors import NumericalError
+from core.progress import check_cancel
+from core.threads import BLAS_ENV, blas_threads
+
+#: How often a wait for designs looks at the cancel event (s).
+POLL_S = 0.05
+
+
+def default_workers() -> int:
+    """The cores this process may use (its CPU affinity where the OS tells it)."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except (AttributeError, OSError):
+        return max(1, os.cpu_count() or 1)
+
+
+def _start_worker() -> None:
+    """Each worker: one BLAS thread (its whole life), ctrl-c left to the parent."""
+    import signal
+
+    os.environ.update(BLAS_ENV)
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent cancels; a worker just ends
+    blas_threads(1).__enter__()  # never left: the worker ends with the pool
+
+
+@contextlib.contextmanager
+def _children_allowed() -> Iterator[None]:
+    """Let a daemonic process (the app's job process) start the pool's workers.
+
+    multiprocessing refuses children to a daemonic process because it could
+    be ended without ending them.  Here they cannot outlive it: the pool is
+    shut down when its block ends, and the app ends a job by killing its
+    whole process group, these workers included.
+    """
+    config = multiprocessing.current_process()._config  # no public setter
+    daemonic = config.get("daemon", False)
+    config["daemon"] = False
+    try:
+        yield
+    finally:
+        config["daemon"] = daemonic
+
+
+class DesignPool:
+    """Run independent designs in ``workers`` processes (1: here, one after another).
+
+    Use as a context manager; `submit` returns a `concurrent.futures.Future`
+    and `completed` waits for some of them, checking ``cancel``.  Leaving the
+    block cancels what has not started and waits for what runs (a design is
+    about a second), so no process is left behind.
+    """
+
+    def __init__(self, workers: int | None = None) -> None:
+        self.workers = default_workers() if workers is None else max(1, int(workers))
+        self._executor: cf.ProcessPoolExecutor | None = None
+
+    def __enter__(self) -> DesignPool:
+        if self.workers > 1:
+            method = "fork" if sys.platform.startswith("linux") else "spawn"
+            self._executor = cf.ProcessPoolExecutor(
+                max_workers=self.workers,
+                mp_context=multiprocessing.get_context(method),
+                initializer=_start_worker,
+            )
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        if self._executor is not None:
+            self._executor.shutdown(wait=True, cancel_futures=True)
+            self._executor = None
+
+    def submit(self, function: Callable[..., Any], *args: Any) -> cf.Future:
+        """``function(*args)`` in a worker, or here at once with one worker."""
+        if self._executor is not None:
+            with _children_allowed():  # the workers start on the first submit
+                return self._executor.submit(function, *args)
+        future: cf.Future = cf.Future()
+        try:
+            future.set_result(function(*args))
+        except Exception as exc:  # the caller reads it from the future, as from a worker
+            future.set_exception(exc)
+        return future
+
+    def completed(
+        self, futures: Iterable[cf.Future], cancel: threading.Event | None = None
+    ) -> set[cf.Future]:
+        """Wait until at least one of ``futures`` is done; those that are.
+
+        Raises `Cancelled` when ``cancel`` is set while waiting, and
+        `NumericalError` when a worker process died (out of memory, killed).
+        """
+        pending = set(futures)
+        while True:
+            check_cancel(cancel)
+            done, _ = cf.wait(pending, timeout=POLL_S, return_when=cf.FIRST_COMPLETED)
+            if done:
+                for future in done:
+                    if isinstance(future.exception(), BrokenProcessPool):
+                        raise NumericalError(
+                            "a design process ended without an answer (out of memory or "
+                            "killed); run again with --workers 1 to design in this process"
+                        )
+                return done
+
+
+__all__ = ["DesignPool", "default_workers"]
