@@ -65,10 +65,12 @@ from core.control.design import (
 )
 from core.control.faults import FaultCase, FaultResult, count_cases, fault_cases
 from core.control.layout import LayoutResult, LayoutRow, layout_study, limit_speed
+from core.control.limit_search import RESOLUTION, LimitSearch, Probe, search_limits
 from core.control.loop_frequency import ModalResponse, loop_grid, peak_gain
 from core.control.margins import DelayMargin, DiskMargin, LoopMargins, loop_margins
 from core.control.nominal import loop_index
 from core.control.open_loop import OpenLoopCritical, open_loop_critical
+from core.control.pool import DesignPool, default_workers
 from core.control.reduction import ReductionReport, balanced_truncation, hankel_singular_values
 from core.control.request import DESIGNS, DesignRequest, design_request, resolve_speeds
 from core.control.responses import (
@@ -95,10 +97,12 @@ __all__ = [
     "EXPORT_KINDS",
     "FEEDBACK",
     "FEEDBACK_SIGNS",
+    "RESOLUTION",
     "Compensator",
     "CompensatorResult",
     "ControllerFile",
     "DelayMargin",
+    "DesignPool",
     "DesignRequest",
     "DesignedController",
     "DiskMargin",
@@ -109,11 +113,13 @@ __all__ = [
     "GivenController",
     "LayoutResult",
     "LayoutRow",
+    "LimitSearch",
     "LoopMargins",
     "MagnitudeMap",
     "MarginsResult",
     "ModalResponse",
     "OpenLoopCritical",
+    "Probe",
     "ReductionReport",
     "RobustResult",
     "RobustnessBlocks",
@@ -127,6 +133,7 @@ __all__ = [
     "controller_frequency_response",
     "count_cases",
     "default_pairs",
+    "default_workers",
     "design_at",
     "design_controller",
     "design_cost",
@@ -159,5 +166,6 @@ __all__ = [
     "robustness_index",
     "run_faults",
     "run_margins",
+    "search_limits",
     "size_scale",
 ]

@@ -14,9 +14,8 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from core.control.costs import design_cost, open_loop_cost
-from core.control.limit_search import RESOLUTION, LimitSearch, Probe, probe_design
+from core.control.limit_search import RESOLUTION, LimitSearch, Probe, search_limits
 from core.control.open_loop import OpenLoopCritical, open_loop_critical, open_loop_speeds
-from core.control.pool import DesignPool
 from core.control.request import DesignRequest, design_request, resolve_speeds
 from core.errors import InputError, Problem
 from core.progress import Phases, Progress
@@ -269,7 +268,10 @@ def layout_study(
             rows=[rows[n] for n in sorted(rows)],
             open_loop=critical,
             notes=list(notes),
-            timings={"total_s": round(time.perf_counter() - start, 4), "designs": designs},
+            timings={
+                "total_s": round(time.perf_counter() - start, 4),
+                "designs": sum(s.designs for s in searches),
+            },
         )
 
     def finish(n: int) -> None:
@@ -300,30 +302,23 @@ def layout_study(
             pending = [r.flaps.count for k, r in enumerate(requests) if k not in rows]
             partial(result_so_far().to_dict() | {"pending": pending})
 
-    designs, spent = 0, 0.0
     budget = sum(g * c for g, c in zip(guess, per_design, strict=True))
-    with DesignPool(workers) as pool:
-        running: dict[Any, int] = {}
-        while len(rows) < len(requests):
-            active = [n for n in range(len(requests)) if n not in rows]
-            for n in active:
-                for speed, measure in searches[n].wanted():
-                    args = (session, requests[n], speed, target, measure)
-                    running[pool.submit(probe_design, *args)] = n
-            for n in active:
-                if searches[n].done:
-                    finish(n)
-            if not running:
-                continue
-            done = pool.completed(running, cancel)
-            for future in [f for f in running if f in done]:  # in the order asked
-                n = running.pop(future)
-                probe = future.result()
-                searches[n].record(probe)
-                designs += 1
-                spent += per_design[n]  # a design with more flaps costs more
-                words = _probe_words(requests[n], probe)
-                phases.report("designs", min(spent, budget), budget, words)
+    spent = 0.0
+
+    def designed(n: int, probe: Probe) -> None:
+        nonlocal spent
+        spent += per_design[n]  # a design with more flaps costs more
+        phases.report("designs", min(spent, budget), budget, _probe_words(requests[n], probe))
+
+    designs = search_limits(
+        session,
+        requests,
+        searches,
+        workers=workers,
+        cancel=cancel,
+        on_probe=designed,
+        on_done=finish,
+    )
     phases.finish(f"{len(rows)} flap counts, {designs} designs")
     return result_so_far()
 

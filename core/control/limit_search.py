@@ -36,7 +36,9 @@ from __future__ import annotations
 
 import itertools
 import math
+import threading
 import time
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -267,6 +269,11 @@ class LimitSearch:
             self._low = max(self._low, probe.speed)
 
     @property
+    def designs(self) -> int:
+        """Designs recorded so far (grid and bisection)."""
+        return len(self.grid_probes) + len(self.probes)
+
+    @property
     def done(self) -> bool:
         if self._asked or self._grid_pending():
             return False
@@ -308,6 +315,57 @@ class LimitSearch:
         return [self.grid[i] for i in sorted(self.grid_probes)]
 
 
+def search_limits(
+    session: Session,
+    requests: Sequence[DesignRequest],
+    searches: Sequence[LimitSearch],
+    *,
+    workers: int | None = None,
+    cancel: threading.Event | None = None,
+    on_probe: Callable[[int, Probe], None] | None = None,
+    on_done: Callable[[int], None] | None = None,
+) -> int:
+    """Run ``searches[n]`` for ``requests[n]`` side by side in a `DesignPool`; the designs made.
+
+    Each search's rounds go to the pool as soon as it asks; ``on_probe(n, probe)``
+    after every design (in the order asked, whatever the order the workers
+    finish in), ``on_done(n)`` when search ``n`` has its answer.  Raises
+    `Cancelled` when ``cancel`` is set (the designs running finish, about a
+    second, and the pool ends).
+    """
+    from core.control.pool import DesignPool
+
+    finished: set[int] = set()
+    designs = 0
+    with DesignPool(workers) as pool:
+        running: dict[Any, int] = {}
+        while len(finished) < len(searches):
+            active = [n for n in range(len(searches)) if n not in finished]
+            for n in active:
+                for speed, measure in searches[n].wanted():
+                    target = searches[n].target
+                    args = (session, requests[n], speed, target, measure)
+                    running[pool.submit(probe_design, *args)] = n
+            for n in active:
+                if searches[n].done:
+                    finished.add(n)
+                    if on_done is not None:
+                        on_done(n)
+            if not running:
+                if len(finished) < len(searches):  # cannot happen: a search always asks
+                    raise NumericalError("the limit search stopped without an answer")
+                break
+            done = pool.completed(running, cancel)
+            for future in [f for f in running if f in done]:  # in the order asked
+                n = running.pop(future)
+                probe = future.result()
+                searches[n].record(probe)
+                designs += 1
+                if on_probe is not None:
+                    on_probe(n, probe)
+    return designs
+
+
 def _decided(g_min: float | None, g_design: float | None, target: float) -> bool:
     """Whether the synthesis alone settles the verdict: ``gamma <= gamma_design <=
     target`` passes, ``gamma >= gamma_min > target`` fails."""
@@ -322,4 +380,12 @@ def _words(probe: Probe) -> str:
     return "passes" if probe.passes else "fails"
 
 
-__all__ = ["RESOLUTION", "LimitSearch", "Probe", "bound_applies", "probe_design"]
+__all__ = [
+    "RESOLUTION",
+    "SPLIT",
+    "LimitSearch",
+    "Probe",
+    "bound_applies",
+    "probe_design",
+    "search_limits",
+]

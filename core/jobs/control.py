@@ -223,7 +223,7 @@ class LayoutRequest(Request):
     gamma_factor: float | None = option(key="control.gamma_factor", doc="gamma / gamma_min")
     order: int | str | None = option(key="control.order", doc="reduced order, or none")
     resolution: float | None = option(
-        spec=Spec(kind="float", unit="m/s", gt=0, le=10),
+        spec=Spec(kind="float", unit="m/s", ge=0.001, le=10),
         doc="bisection resolution of each limit speed (default 0.1 m/s)",
     )
     full_grid: bool | None = option(

@@ -28,7 +28,6 @@ Modules, lowest first:
 Importing `core.study` pulls in neither Dask nor ``click``.
 """
 
-from core.threads import BLAS_ENV, blas_threads, current_blas_threads
 from core.study.cluster import local_cluster, worker_info
 from core.study.grid import (
     MAX_POINTS,
@@ -63,6 +62,7 @@ from core.study.store import (
     read_records,
     record_line,
 )
+from core.threads import BLAS_ENV, blas_threads, current_blas_threads
 
 __all__ = [
     "BLAS_ENV",

@@ -18,10 +18,10 @@ import time
 from typing import Any
 
 from core.errors import InputError, Problem
-from core.threads import BLAS_ENV
 from core.study.point import error_text
 from core.study.provenance import engine_version
 from core.study.store import StudyResult
+from core.threads import BLAS_ENV
 
 #: How long to try to reach a scheduler, and to wait for its first worker (s);
 #: a running study with no worker alive for `WORKER_WAIT` seconds stops.
