@@ -44,11 +44,13 @@ from typing import Any
 
 from core.control.design import design_at, plant_index
 from core.control.request import DesignRequest
-from core.errors import NumericalError
+from core.errors import InputError, NumericalError, Problem
 from core.session import Session
 
 #: Default bisection resolution (m/s).
 RESOLUTION = 0.1
+#: The finest resolution (m/s): bisection speeds are kept to 6 decimals.
+MIN_RESOLUTION = 0.001
 
 #: Designs per round of a search: the bracket is split into SPLIT + 1 parts.  Fixed,
 #: so that the answer never depends on the workers or their timing.  1 (bisection)
@@ -104,7 +106,12 @@ def bound_applies(request: DesignRequest) -> bool:
 
 
 def probe_design(
-    session: Session, request: DesignRequest, speed: float, target: float, measure: bool
+    session: Session,
+    request: DesignRequest,
+    speed: float,
+    target: float,
+    measure: bool,
+    cancel: threading.Event | None = None,
 ) -> Probe:
     """The design at ``speed`` and its verdict against ``target``.
 
@@ -113,12 +120,13 @@ def probe_design(
     (`bound_applies`).  The index is the one `sweep_designs` reports: the
     same functions on the same controller.  A module-level function of
     picklable arguments, so that `core.control.pool.DesignPool` runs it in a
-    worker.
+    worker; ``cancel`` (checked inside the design) only in this process, a
+    worker's design is ended with its process.
     """
     clock = time.perf_counter()
     bounded = bound_applies(request)
     try:
-        designed = design_at(session, request, speed, indices=not bounded)
+        designed = design_at(session, request, speed, indices=not bounded, cancel=cancel)
     except NumericalError as exc:
         return Probe(speed, False, None, None, None, "failed", note=f"no controller ({exc})")
     elements = tuple(e.to_dict() for e in designed.plant.flapped_elements)
@@ -130,7 +138,7 @@ def probe_design(
     ):
         gamma, by = None, "bound"
     else:
-        gamma, by = plant_index(designed.plant, designed.controller), "index"
+        gamma, by = plant_index(designed.plant, designed.controller, cancel), "index"
     if by == "bound":
         passes = g_design is not None and g_design <= target
     else:
@@ -163,6 +171,10 @@ class LimitSearch:
         resolution: float = RESOLUTION,
         full_grid: bool = False,
     ) -> None:
+        if not resolution >= MIN_RESOLUTION:  # also NaN
+            raise InputError(
+                Problem("resolution", f"must be at least {MIN_RESOLUTION:g} m/s, got {resolution}")
+            )
         self.grid = [float(u) for u in grid]
         self.target = float(target)
         self.resolution = float(resolution)
@@ -263,10 +275,12 @@ class LimitSearch:
             return
         self.probes.append(probe)
         assert self._low is not None and self._high is not None
-        if not probe.passes:
-            self._high = min(self._high, probe.speed)
-        elif probe.speed < self._high:
-            self._low = max(self._low, probe.speed)
+        # the bracket from every probe, so the order of a round's answers does not
+        # matter: the lowest failure, and the highest pass below it
+        low, high = self._bracket()  # the grid's: bisection lies strictly inside it
+        self._high = min([self.grid[high], *(p.speed for p in self.probes if not p.passes)])
+        below = [p.speed for p in self.probes if p.passes and p.speed < self._high]
+        self._low = max([self.grid[low], *below])
 
     @property
     def designs(self) -> int:
@@ -345,7 +359,8 @@ def search_limits(
                 for speed, measure in searches[n].wanted():
                     target = searches[n].target
                     args = (session, requests[n], speed, target, measure)
-                    running[pool.submit(probe_design, *args)] = n
+                    here = (cancel,) if pool.workers == 1 else ()  # an Event does not pickle
+                    running[pool.submit(probe_design, *args, *here)] = n
             for n in active:
                 if searches[n].done:
                     finished.add(n)

@@ -72,8 +72,8 @@ class DesignPool:
 
     Use as a context manager; `submit` returns a `concurrent.futures.Future`
     and `completed` waits for some of them, checking ``cancel``.  Leaving the
-    block cancels what has not started and waits for what runs (a design is
-    about a second), so no process is left behind.
+    block normally waits for what runs; leaving it on an exception
+    (`Cancelled`) ends the workers at once.  No process is left behind.
     """
 
     def __init__(self, workers: int | None = None) -> None:
@@ -90,10 +90,14 @@ class DesignPool:
             )
         return self
 
-    def __exit__(self, *exc: object) -> None:
-        if self._executor is not None:
-            self._executor.shutdown(wait=True, cancel_futures=True)
-            self._executor = None
+    def __exit__(self, kind: type[BaseException] | None, *exc: object) -> None:
+        if self._executor is None:
+            return
+        if kind is not None:  # cancelled or failed: the designs running are not wanted
+            for process in list(getattr(self._executor, "_processes", {}).values()):
+                process.terminate()  # no public way; shutdown below reaps them
+        self._executor.shutdown(wait=True, cancel_futures=True)
+        self._executor = None
 
     def submit(self, function: Callable[..., Any], *args: Any) -> cf.Future:
         """``function(*args)`` in a worker, or here at once with one worker."""
