@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from core.control.costs import design_cost, open_loop_cost
-from core.control.limit_search import RESOLUTION, LimitSearch, Probe, search_limits
+from core.control.limit_search import RESOLUTION, LimitSearch, Probe, limit_speed, search_limits
 from core.control.open_loop import OpenLoopCritical, open_loop_critical, open_loop_speeds
 from core.control.request import DesignRequest, design_request, resolve_speeds
 from core.errors import InputError, Problem
@@ -70,47 +70,6 @@ class LayoutRow(Result):
 
     def to_dict(self) -> dict[str, Any]:
         return dataclasses.asdict(self)
-
-
-def limit_speed(
-    speeds: Sequence[float], gamma: Sequence[float | None], target: float
-) -> tuple[float | None, str, str]:
-    """Highest speed up to which ``gamma`` stays at or below ``target``.
-
-    Read from the lowest speed upward: the last speed before ``gamma`` first
-    exceeds ``target`` or becomes ``None``.  When the next value is a
-    number above the target, the crossing is interpolated linearly between
-    the two speeds; when it is ``None`` (no stabilising controller) the
-    last good speed is returned as it is.
-
-    Returns
-    -------
-    (speed, kind, note)
-        ``kind`` as in `LayoutRow.limit_kind`; ``speed`` is ``None`` for ``"none"``.
-    """
-    for j, g in enumerate(gamma):
-        if g is not None and g <= target:
-            continue
-        if j == 0:
-            return None, "none", f"gamma above {target:g} already at {speeds[0]:g} m/s"
-        u0, u1, g0 = speeds[j - 1], speeds[j], gamma[j - 1]
-        if g is None:
-            return (
-                float(u0),
-                "last-speed",
-                f"no stabilising controller at {u1:g} m/s; limit is the last good speed",
-            )
-        u = u0 + (target - g0) / (g - g0) * (u1 - u0)
-        return (
-            round(float(u), 4),
-            "interpolated",
-            f"gamma crosses {target:g} between {u0:g} and {u1:g} m/s (linear interpolation)",
-        )
-    return (
-        float(speeds[-1]),
-        "whole-range",
-        f"gamma <= {target:g} at every speed up to {speeds[-1]:g} m/s",
-    )
 
 
 @dataclass(frozen=True)

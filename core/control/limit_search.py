@@ -155,6 +155,47 @@ def probe_design(
     )
 
 
+def limit_speed(
+    speeds: Sequence[float], gamma: Sequence[float | None], target: float
+) -> tuple[float | None, str, str]:
+    """Highest speed up to which ``gamma`` stays at or below ``target``.
+
+    Read from the lowest speed upward: the last speed before ``gamma`` first
+    exceeds ``target`` or becomes ``None``.  When the next value is a
+    number above the target, the crossing is interpolated linearly between
+    the two speeds; when it is ``None`` (no stabilising controller) the
+    last good speed is returned as it is.
+
+    Returns
+    -------
+    (speed, kind, note)
+        ``kind`` as in `LayoutRow.limit_kind`; ``speed`` is ``None`` for ``"none"``.
+    """
+    for j, g in enumerate(gamma):
+        if g is not None and g <= target:
+            continue
+        if j == 0:
+            return None, "none", f"gamma above {target:g} already at {speeds[0]:g} m/s"
+        u0, u1, g0 = speeds[j - 1], speeds[j], gamma[j - 1]
+        if g is None:
+            return (
+                float(u0),
+                "last-speed",
+                f"no stabilising controller at {u1:g} m/s; limit is the last good speed",
+            )
+        u = u0 + (target - g0) / (g - g0) * (u1 - u0)
+        return (
+            round(float(u), 4),
+            "interpolated",
+            f"gamma crosses {target:g} between {u0:g} and {u1:g} m/s (linear interpolation)",
+        )
+    return (
+        float(speeds[-1]),
+        "whole-range",
+        f"gamma <= {target:g} at every speed up to {speeds[-1]:g} m/s",
+    )
+
+
 class LimitSearch:
     """The search for one design's limit speed over a grid (see the module docstring).
 
@@ -296,8 +337,6 @@ class LimitSearch:
 
     def answer(self) -> tuple[float | None, str, str]:
         """``(limit speed, kind, note)`` (kinds as `LayoutRow.limit_kind`)."""
-        from core.control.layout import limit_speed
-
         if self.full_grid:
             gamma = [self.grid_probes[i].gamma for i in range(len(self.grid))]
             return limit_speed(self.grid, gamma, self.target)
@@ -401,6 +440,7 @@ __all__ = [
     "LimitSearch",
     "Probe",
     "bound_applies",
+    "limit_speed",
     "probe_design",
     "search_limits",
 ]

@@ -19,9 +19,9 @@ from typing import Any
 from core.errors import Cancelled, InputError, NumericalError
 from core.jsonsafe import finite_or_none
 from core.session import Session, validate
-from core.threads import blas_threads, current_blas_threads
 from core.study.provenance import engine_version, point_fingerprint, raw_fingerprint
 from core.study.settings import design_problems, normalize_settings, resolve_settings
+from core.threads import blas_threads, current_blas_threads
 
 #: Failure kinds of a record: ``input`` and ``numerical`` come from the point
 #: itself (the same parameters fail again), ``error`` is an unexpected
