@@ -8,6 +8,10 @@ import os
 # loaded 2-core machine spins far slower than a single thread.
 for _name in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_name, "1")
+# One design process per job: the suite already runs on every core (pytest-xdist),
+# and worker processes on top would oversubscribe them.  The tests of the design
+# processes ask for workers=2 themselves.
+os.environ.setdefault("FLAPTUI_WORKERS", "1")
 
 import copy  # noqa: E402
 import json  # noqa: E402

@@ -32,12 +32,20 @@ from core.threads import BLAS_ENV, blas_threads
 POLL_S = 0.05
 
 
+#: Environment variable that caps the default number of design processes (a shared
+#: machine, or a test suite that already runs in parallel).
+WORKERS_ENV = "FLAPTUI_WORKERS"
+
+
 def default_workers() -> int:
-    """The cores this process may use (its CPU affinity where the OS tells it)."""
+    """The cores this process may use (its CPU affinity where the OS tells it), at most
+    ``$FLAPTUI_WORKERS`` when that is a whole number >= 1."""
     try:
-        return max(1, len(os.sched_getaffinity(0)))
+        cores = max(1, len(os.sched_getaffinity(0)))
     except (AttributeError, OSError):
-        return max(1, os.cpu_count() or 1)
+        cores = max(1, os.cpu_count() or 1)
+    cap = os.environ.get(WORKERS_ENV, "").strip()
+    return min(cores, int(cap)) if cap.isdigit() and int(cap) >= 1 else cores
 
 
 def _start_worker() -> None:
@@ -133,4 +141,4 @@ class DesignPool:
                 return done
 
 
-__all__ = ["DesignPool", "default_workers"]
+__all__ = ["WORKERS_ENV", "DesignPool", "default_workers"]

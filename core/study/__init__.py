@@ -3,10 +3,9 @@
 A study varies session keys over lists or ranges of values
 (``flaps.count=5,11,19``), takes the cartesian product of the variations, and
 runs at every grid point the open-loop stability of the bridge (flutter and
-divergence speeds) and a robust design along the wind speed
-(`core.control.robust_sweep`), from which it reads the highest wind speed up
-to which the robustness index stays at or below a target (the flap-layout
-question, paper Fig. 16c).  Method, results file, cluster use and costs:
+divergence speeds) and the search for the highest wind speed up to which the
+robustness index stays at or below a target (`core.control.LimitSearch`; the
+flap-layout question, paper Fig. 16c).  Method, results file, cluster use and costs:
 ``docs/studies.md``.
 
 Modules, lowest first:

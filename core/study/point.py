@@ -65,6 +65,7 @@ def blank_record(params: Mapping[str, Any] | None) -> dict[str, Any]:
         "speeds": [],
         "gamma": [],
         "gamma_min": [],
+        "evaluated": [],
         "target_gamma": None,
         "target_speed": None,
         "target_kind": None,
@@ -112,9 +113,10 @@ def run_point(
     `core.stability.run_stability` (``settings["model"]``, default the bridge
     ``"fe"``; ``cross_check=False``) over ``stability_speeds`` (default
     ``analysis.speeds``) for the first flutter and divergence speeds, and
-    `core.control.robust_sweep` (``design``, ``speeds``, ``gamma_factor``,
-    ``order``; defaults from ``control``) for the robustness index against the
-    wind speed, and reads `target_speed` at ``target_gamma``.
+    the limit search of `core.control.LimitSearch` (``design``, ``speeds``,
+    ``gamma_factor``, ``order``; defaults from ``control``): the speed up to
+    which the robustness index stays at or below ``target_gamma``, designing
+    only the speeds that answer needs.
 
     Parameters
     ----------
@@ -136,7 +138,8 @@ def run_point(
         `FAILURE_KINDS` or ``None``), ``flutter``, ``divergence`` (m/s or
         ``None``: none found in the sweep), ``speeds`` (m/s), ``gamma`` (the
         implemented controller's index per speed, ``None``: no stabilising
-        controller), ``gamma_min``, ``target_gamma``, ``target_speed`` (m/s or
+        controller, or a speed not designed), ``evaluated`` (the speeds
+        designed), ``gamma_min``, ``target_gamma``, ``target_speed`` (m/s or
         ``None``), ``target_kind``, ``target_note``; with the ``envelope``
         setting the operating envelope's ``speed_limit`` (m/s or ``None``),
         ``limited_by``, ``limited_by_text`` and ``open_loop_limit`` (m/s; all
@@ -233,28 +236,37 @@ def _robust(
     resolved: Mapping[str, Any],
     cancel: threading.Event | None,
 ) -> None:
-    from core.control import robust_sweep
+    """The point's target speed, searched (`core.control.limit_search`): the design
+    speeds bracket the crossing of ``target_gamma`` and bisection resolves it.  Gamma
+    is recorded at the design speeds computed (``evaluated``), ``None`` elsewhere."""
+    import core.control as control  # looked up here, so a test can replace the search
 
-    result = robust_sweep(
+    request = control.design_request(
         session,
         design=resolved["design"],
-        speeds=resolved["speeds"],
         gamma_factor=resolved["gamma_factor"],
         order=resolved["order"],  # None here: control.order is null too, no reduction
-        cancel=cancel,
     )
-    speeds = [float(u) for u in result.speeds]
-    gamma = [finite_or_none(g) for g in result.effective_gamma]
+    speeds = [float(u) for u in control.resolve_speeds(session, resolved["speeds"])]
+    search = control.LimitSearch(speeds, resolved["target_gamma"])
+    # one process: the study's points already run side by side on its workers
+    control.search_limits(session, [request], [search], workers=1, cancel=cancel)
+    measured = [search.grid_probes[i] for i in sorted(search.grid_probes)]
     record["speeds"] = speeds
-    record["gamma"] = gamma
-    record["gamma_min"] = [finite_or_none(g) for g in result.gamma_min]
-    limit, kind, note = target_speed(speeds, gamma, resolved["target_gamma"])
+    record["gamma"] = [finite_or_none(g) for g in search.gamma()]
+    record["gamma_min"] = [
+        finite_or_none(search.grid_probes[i].gamma_min) if i in search.grid_probes else None
+        for i in range(len(speeds))
+    ]
+    record["evaluated"] = search.evaluated()
+    limit, kind, note = search.answer()
     record["target_speed"] = limit
     record["target_kind"] = kind
     record["target_note"] = note
-    if gamma and all(g is None for g in gamma):
+    if measured and all(p.gamma is None for p in measured):
         raise NumericalError(
-            f"no stabilising controller at any speed ({speeds[0]:g}-{speeds[-1]:g} m/s)"
+            "no stabilising controller at the design speeds tried "
+            f"({', '.join(f'{p.speed:g}' for p in measured)} m/s)"
         )
 
 

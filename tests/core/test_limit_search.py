@@ -536,3 +536,17 @@ def test_a_pool_of_two_runs_inside_a_daemonic_process():
         job.join(timeout=10)
     assert job.exitcode == 0
     assert multiprocessing.active_children() == []
+
+
+def test_flaptui_workers_caps_the_default_processes(monkeypatch):
+    from core.control.pool import default_workers
+
+    monkeypatch.delenv("FLAPTUI_WORKERS", raising=False)
+    cores = default_workers()
+    monkeypatch.setenv("FLAPTUI_WORKERS", "1")
+    assert default_workers() == 1
+    monkeypatch.setenv("FLAPTUI_WORKERS", str(cores + 5))
+    assert default_workers() == cores  # a cap, never more than the cores
+    for ignored in ("0", "-2", "two", ""):
+        monkeypatch.setenv("FLAPTUI_WORKERS", ignored)
+        assert default_workers() == cores

@@ -18,10 +18,10 @@ import sys
 import threading
 import time
 from pathlib import Path
-from types import SimpleNamespace
 
 import pytest
 
+from core.control.limit_search import Probe
 from core.errors import InputError, NumericalError
 from core.session import validate
 from core.study import (
@@ -312,13 +312,17 @@ def test_run_point_gives_the_record(base, great_belt):
     assert record["status"] == "ok" and record["error"] is None
     assert record["params"] == {"flaps.count": 11}
     assert record["speeds"] == [50.0, 55.0, 60.0, 65.0, 70.0, 75.0, 80.0]
-    assert len(record["gamma"]) == 7 and all(g > 1 for g in record["gamma"])
+    # the target speed is searched: gamma at the design speeds the search needed only
+    evaluated = record["evaluated"]
+    assert evaluated and set(evaluated) <= set(record["speeds"]) and len(evaluated) < 7
+    for u, g in zip(record["speeds"], record["gamma"], strict=True):
+        assert (g is not None and g > 1) if u in evaluated else g is None
     # the section flutter speed of the Great Belt section (docs/validation.md: ~77 m/s)
     assert 70 < record["flutter"] < 85
     assert record["divergence"] is None or record["divergence"] > record["flutter"]
-    # gamma passes 1.3 between 70 and 75 m/s, read by the layout rule
-    assert record["target_kind"] == "interpolated"
-    assert 70 < record["target_speed"] < 75
+    # gamma passes 1.3 between 70 and 75 m/s, bisected to 0.1 m/s
+    assert record["target_kind"] == "bisection"
+    assert 70 < record["target_speed"] < 75 and "bisection" in record["target_note"]
     assert record["target_gamma"] == 1.3
     resolved = resolve_settings(great_belt, normalize_settings(FAST))
     assert record["fingerprint"] == point_fingerprint(great_belt, resolved)
@@ -341,7 +345,7 @@ def test_run_point_records_failures(base, monkeypatch):
     def no_controller(*args, **kwargs):
         raise NumericalError("Riccati failed")
 
-    monkeypatch.setattr(robust, "robust_sweep", no_controller)
+    monkeypatch.setattr(robust, "search_limits", no_controller)
     record = run_point(base, FAST)
     assert record["status"] == "failed" and record["error_kind"] == "numerical"
     assert record["error"] == "design: Riccati failed"
@@ -350,21 +354,23 @@ def test_run_point_records_failures(base, monkeypatch):
     def broken(*args, **kwargs):
         raise ZeroDivisionError("oops")
 
-    monkeypatch.setattr(robust, "robust_sweep", broken)
+    monkeypatch.setattr(robust, "search_limits", broken)
     record = run_point(base, FAST)
     assert record["error_kind"] == "error" and "ZeroDivisionError: oops" in record["error"]
     assert "ZeroDivisionError" in record["traceback"]
 
-    def unstable(*args, **kwargs):
-        return SimpleNamespace(
-            speeds=[50.0, 60.0], effective_gamma=[None, None], gamma_min=[None, None]
-        )
+    def unstable(session, requests, searches, **kwargs):
+        for search in searches:  # no stabilising controller at any speed asked
+            while not search.done:
+                for speed, _ in search.wanted():
+                    search.record(Probe(speed, False, None, None, None, "index"))
+        return 0
 
-    monkeypatch.setattr(robust, "robust_sweep", unstable)
+    monkeypatch.setattr(robust, "search_limits", unstable)
     record = run_point(base, FAST)
     assert record["status"] == "failed" and record["error_kind"] == "numerical"
     assert "no stabilising controller" in record["error"]
-    assert record["gamma"] == [None, None] and record["target_speed"] is None
+    assert record["gamma"] == [None] * 7 and record["target_speed"] is None
 
 
 def test_blas_threads_limit_and_restore():
@@ -517,14 +523,14 @@ def test_failed_points_are_recorded_and_the_study_goes_on(base, tmp_path, monkey
 
     out = tmp_path / "s.jsonl"
     varies = ["aero.rho=1.225,1.3", "flaps.trail_width=2,3"]
-    real = robust.robust_sweep
+    real = robust.search_limits
 
-    def flaky(session, **kwargs):
+    def flaky(session, *args, **kwargs):
         if session.aero.rho == 1.3:
             raise NumericalError("no controller")
-        return real(session, **kwargs)
+        return real(session, *args, **kwargs)
 
-    monkeypatch.setattr(robust, "robust_sweep", flaky)
+    monkeypatch.setattr(robust, "search_limits", flaky)
     result = run_study(base, varies, FAST, out_path=out, direct=True)
     assert [p["status"] for p in result.points] == ["ok", "ok", "failed", "failed"]
     assert result.points[2]["error"] == "design: no controller"
@@ -533,7 +539,7 @@ def test_failed_points_are_recorded_and_the_study_goes_on(base, tmp_path, monkey
     again = run_study(base, varies, FAST, out_path=out, direct=True, resume=True)
     assert again.reused == 4 and again.computed == 0
     # unless asked to
-    monkeypatch.setattr(robust, "robust_sweep", real)
+    monkeypatch.setattr(robust, "search_limits", real)
     again = run_study(
         base, varies, FAST, out_path=out, direct=True, resume=True, retry_failed=True
     )
