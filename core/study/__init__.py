@@ -41,7 +41,7 @@ from core.study.grid import (
     vary_spec,
 )
 from core.study.plan import StudyPlan, plan_study
-from core.study.point import FAILURE_KINDS, RETRY_KINDS, run_point, target_speed
+from core.study.point import FAILURE_KINDS, RETRY_KINDS, run_point
 from core.study.provenance import (
     STUDY_FORMAT,
     engine_version,
@@ -101,7 +101,6 @@ __all__ = [
     "run_point",
     "run_study",
     "study_fingerprint",
-    "target_speed",
     "vary_spec",
     "worker_info",
 ]

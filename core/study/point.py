@@ -13,7 +13,7 @@ import socket
 import threading
 import time
 import traceback
-from collections.abc import Mapping, Sequence
+from collections.abc import Mapping
 from typing import Any
 
 from core.errors import Cancelled, InputError, NumericalError
@@ -29,27 +29,6 @@ from core.threads import blas_threads, current_blas_threads
 #: cancelled or lost the task).  `RETRY_KINDS` are run again by a resume.
 FAILURE_KINDS = ("input", "numerical", "error", "worker")
 RETRY_KINDS = ("worker",)
-
-
-def target_speed(
-    speeds: Sequence[float], gamma: Sequence[float | None], target: float
-) -> tuple[float | None, str, str]:
-    """Highest wind speed up to which ``gamma <= target``: ``(speed, kind, note)``.
-
-    The layout rule of `core.control.limit_speed` (read upward from the lowest
-    speed; the last speed before gamma first exceeds the target or has no
-    stabilising controller; a crossing to a finite gamma is interpolated
-    linearly).  ``kind``: ``"interpolated"``, ``"last-speed"`` (the next speed
-    has no stabilising controller), ``"whole-range"`` (met at every speed:
-    the true limit is at least the last speed) or ``"none"`` (speed ``None``:
-    the lowest speed already fails).
-    """
-    from core.control import limit_speed
-
-    pairs = sorted(zip(speeds, gamma, strict=True), key=lambda p: p[0])
-    if not pairs:
-        return None, "none", "no speeds"
-    return limit_speed([p[0] for p in pairs], [finite_or_none(p[1]) for p in pairs], float(target))
 
 
 def blank_record(params: Mapping[str, Any] | None) -> dict[str, Any]:

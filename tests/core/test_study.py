@@ -44,7 +44,6 @@ from core.study import (
     run_point,
     run_study,
     study_fingerprint,
-    target_speed,
 )
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -283,27 +282,6 @@ def test_fingerprints(base, great_belt):
 # --------------------------------------------------------------------------
 # One point
 # --------------------------------------------------------------------------
-
-
-@pytest.mark.parametrize(
-    ("gamma", "speed", "kind"),
-    [
-        ([1.1, 1.2, 1.4, 1.1], 57.5, "interpolated"),  # 1.3 between 55 and 60; later dip ignored
-        ([1.1, 1.2, 1.25, 1.29], 65.0, "whole-range"),
-        ([1.1, 1.3, None, 1.1], 55.0, "last-speed"),  # at the target is still good
-        ([1.4, 1.2, 1.2, 1.2], None, "none"),
-        ([None, 1.2, 1.2, 1.2], None, "none"),
-        ([1.1, float("nan"), 1.2, 1.2], 50.0, "last-speed"),
-    ],
-)
-def test_target_speed(gamma, speed, kind):
-    got, got_kind, note = target_speed([50.0, 55.0, 60.0, 65.0], gamma, 1.3)
-    assert got_kind == kind and note
-    assert got == (None if speed is None else pytest.approx(speed))
-
-
-def test_target_speed_sorts_the_speeds():
-    assert target_speed([60.0, 50.0], [1.5, 1.1], 1.3)[0] == pytest.approx(50 + 10 * 0.2 / 0.4)
 
 
 def test_run_point_gives_the_record(base, great_belt):
