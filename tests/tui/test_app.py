@@ -7,6 +7,7 @@ import shutil
 from pathlib import Path
 
 import pytest
+from pilot_steps import settle
 from textual.widgets import DataTable, Input, Static
 
 from core.session.files import bundled_path
@@ -24,19 +25,6 @@ def long_span_file(tmp_path) -> Path:
     target = tmp_path / "ls.json"
     shutil.copy(bundled_path("long-span-2400"), target)
     return target
-
-
-@pytest.fixture
-def session_file(tmp_path) -> Path:
-    target = tmp_path / "gb.json"
-    shutil.copy(bundled_path("great-belt"), target)
-    return target
-
-
-async def settle(app, pilot) -> None:
-    await app.workers.wait_for_complete()
-    await pilot.pause()
-    await pilot.pause()
 
 
 async def edit(pilot, app, key: str, text: str) -> ParamField:

@@ -15,6 +15,7 @@ import shutil
 from pathlib import Path
 
 import pytest
+from pilot_steps import settle
 from textual.widgets import DataTable, Static, TabbedContent
 
 from core.jobs import run_job
@@ -76,12 +77,6 @@ def plot_text(app, selector: str, size: tuple[int, int] = (100, 30)) -> str:
 async def show(app, pilot, inner: str) -> None:
     app.base.query_one("#main", TabbedContent).active = "buffeting"
     app.base.query_one("#buffeting-plots", TabbedContent).active = inner
-    await pilot.pause()
-
-
-async def settle(app, pilot) -> None:
-    await app.workers.wait_for_complete()
-    await pilot.pause()
     await pilot.pause()
 
 

@@ -39,13 +39,6 @@ ROOT = Path(__file__).parents[2]
 SPECS = field_specs(Session)
 
 
-@pytest.fixture
-def session_file(tmp_path) -> Path:
-    target = tmp_path / "gb.json"
-    shutil.copy(bundled_path("great-belt"), target)
-    return target
-
-
 def field(app, key: str) -> ParamField:
     """A field already built (the first form, or one `focus_field` or `app.show_field` showed)."""
     return app.query_one("#field-" + key.replace(".", "-"), ParamField)

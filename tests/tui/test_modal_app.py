@@ -12,6 +12,7 @@ import json
 from pathlib import Path
 
 import pytest
+from pilot_steps import settle
 from textual.widgets import DataTable, Input, Select, Static
 
 from core.jobs import run_job
@@ -75,12 +76,6 @@ def locked(app, key: str) -> bool:
 
 def text_of(app, selector: str) -> str:
     return str(app.query_one(selector, Static).render())
-
-
-async def settle(app, pilot) -> None:
-    await app.workers.wait_for_complete()
-    await pilot.pause()
-    await pilot.pause()
 
 
 async def choose_model(app, pilot, model: str) -> None:

@@ -7,14 +7,13 @@ seconds): the overrides are tested on the way.
 from __future__ import annotations
 
 import asyncio
-import shutil
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
 import pytest
+from pilot_steps import settle
 from textual.widgets import Input, Static, TabbedContent
 
-from core.session.files import bundled_path
 from flaptui.app import FlaptuiApp
 from flaptui.screens import FigureScreen
 
@@ -25,19 +24,6 @@ COARSE = [
     "analysis.speeds=40:100:4",
     "control.layout_counts=[3,5]",  # (19 flaps do not fit 130 m elements)
 ]
-
-
-@pytest.fixture
-def session_file(tmp_path) -> Path:
-    target = tmp_path / "gb.json"
-    shutil.copy(bundled_path("great-belt"), target)
-    return target
-
-
-async def settle(app, pilot) -> None:
-    await app.workers.wait_for_complete()
-    await pilot.pause()
-    await pilot.pause()
 
 
 async def show(app, pilot, main: str, inner: tuple[str, str] | None = None) -> None:
