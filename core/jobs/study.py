@@ -123,4 +123,10 @@ def study(
         with Client(cluster) as client:
             return run_study(base, request.varies, settings, client=client, **arguments)
     finally:
-        cluster.close()
+        if cancel is not None and cancel.is_set():
+            # Closing the in-process cluster takes 0.3 s, a second on a loaded machine
+            # (measured): a cancelled study returns what it kept at once, and its idle
+            # cluster closes behind it.
+            threading.Thread(target=cluster.close, name="close-study-cluster", daemon=True).start()
+        else:
+            cluster.close()
