@@ -26,7 +26,7 @@ from typing import Any
 
 from core.errors import NumericalError
 from core.progress import check_cancel
-from core.threads import BLAS_ENV, blas_threads
+from core.threads import blas_threads
 
 #: How often a wait for designs looks at the cancel event (s).
 POLL_S = 0.05
@@ -52,7 +52,6 @@ def _start_worker() -> None:
     """Each worker: one BLAS thread (its whole life), ctrl-c left to the parent."""
     import signal
 
-    os.environ.update(BLAS_ENV)
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent cancels; a worker just ends
     blas_threads(1).__enter__()  # never left: the worker ends with the pool
 
