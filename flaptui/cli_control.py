@@ -95,6 +95,7 @@ def robust(
             metavar="DIR",
         ),
     ] = None,
+    workers: WorkersOpt = None,
     set_: SetOpt = None,
 ) -> None:
     """Robust (Glover-McFarlane) flap controllers against wind speed.
@@ -108,6 +109,7 @@ def robust(
         design=design,
         speeds=speeds,
         export_dir=export,
+        workers=workers,
         **design_choices(flaps, coverage, gamma_factor, order),
         **evaluated(RobustRequest, controller, feedback),
     )

@@ -41,7 +41,7 @@ from __future__ import annotations
 import os
 import threading
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any
 
@@ -60,7 +60,7 @@ from core.control.coprime import gamma_min, ncfsyn
 from core.control.reduction import ReductionReport, balanced_truncation
 from core.control.request import DesignRequest, design_request
 from core.control.robustness import robustness_index
-from core.control.systems import SystemLike, as_abcd
+from core.control.systems import SystemData, SystemLike, as_abcd
 from core.errors import InputError, NumericalError, Problem
 from core.jsonsafe import finite_or_none as _finite
 from core.plant import Plant, build_plant, check_speed
@@ -171,6 +171,14 @@ class DesignedController(Result):
         """States of the full controller."""
         return int(self.controller.nstates)
 
+    def __reduce__(self) -> tuple[Any, tuple[dict[str, Any]]]:
+        """Pickled with its systems as `SystemData` (a design process sends it back)."""
+        values = {f.name: getattr(self, f.name) for f in fields(self)}
+        for key, value in values.items():
+            if isinstance(value, ct.StateSpace):
+                values[key] = SystemData.of(value)
+        return _unpickle_design, (values,)
+
     @property
     def reduced_order(self) -> int | None:
         """States of the reduced controller, if any."""
@@ -261,6 +269,11 @@ class DesignedController(Result):
             for kind, data in files.items()
             for suffix in EXPORT_SUFFIXES
         ]
+
+
+def _unpickle_design(values: dict[str, Any]) -> DesignedController:
+    systems = {k: v.system() for k, v in values.items() if isinstance(v, SystemData)}
+    return DesignedController(**(values | systems))
 
 
 def reduction_summary(report: ReductionReport | None) -> dict[str, Any] | None:

@@ -398,8 +398,7 @@ def search_limits(
                 for speed, measure in searches[n].wanted():
                     target = searches[n].target
                     args = (session, requests[n], speed, target, measure)
-                    here = (cancel,) if pool.workers == 1 else ()  # an Event does not pickle
-                    running[pool.submit(probe_design, *args, *here)] = n
+                    running[pool.submit_cancellable(probe_design, *args, cancel=cancel)] = n
             for n in active:
                 if searches[n].done:
                     finished.add(n)

@@ -20,7 +20,8 @@ import multiprocessing
 import os
 import sys
 import threading
-from collections.abc import Callable, Iterable, Iterator
+from collections import deque
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from concurrent.futures.process import BrokenProcessPool
 from typing import Any
 
@@ -117,6 +118,45 @@ class DesignPool:
         except Exception as exc:  # the caller reads it from the future, as from a worker
             future.set_exception(exc)
         return future
+
+    def submit_cancellable(
+        self, function: Callable[..., Any], *args: Any, cancel: threading.Event | None = None
+    ) -> cf.Future:
+        """``function(*args, cancel)``: the event reaches a design run in this process
+        only, since an Event does not pickle (a worker's design is ended by
+        terminating it: `completed` raises `Cancelled` and the block's exit ends it)."""
+        return self.submit(function, *args, cancel if self._executor is None else None)
+
+    def in_order(
+        self,
+        function: Callable[..., Any],
+        calls: Sequence[tuple[Any, ...]],
+        cancel: threading.Event | None = None,
+    ) -> Iterator[Any]:
+        """The result of ``function(*args, cancel)`` for each ``args`` of ``calls``, in
+        their order, as each is ready.
+
+        The workers are kept busy (one call queued ahead of them); with one
+        worker each call runs when the previous result has been taken, so a
+        caller's progress follows the work.
+        """
+        waiting = iter(calls)
+        queue: deque[cf.Future] = deque()
+        ahead = 0 if self._executor is None else self.workers
+
+        def fill() -> None:
+            while len(queue) <= ahead:
+                args = next(waiting, None)
+                if args is None:
+                    return
+                queue.append(self.submit_cancellable(function, *args, cancel=cancel))
+
+        fill()
+        while queue:
+            while not queue[0].done():
+                self.completed([queue[0]], cancel)
+            yield queue.popleft().result()
+            fill()
 
     def completed(
         self, futures: Iterable[cf.Future], cancel: threading.Event | None = None

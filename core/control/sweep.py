@@ -160,6 +160,7 @@ def robust_sweep(
     order: int | None = None,
     export_dir: str | os.PathLike[str] | None = None,
     controller: GivenController | None = None,
+    workers: int | None = None,
     progress: Progress | None = None,
     cancel: threading.Event | None = None,
 ) -> RobustResult:
@@ -190,6 +191,10 @@ def robust_sweep(
         A controller from a file (`core.control.controller_file`) evaluated
         at every speed instead of the design: its achieved index on each
         speed's plant (``None`` where it does not stabilise the loop).
+    workers
+        Processes designing in parallel (`core.control.pool.DesignPool`);
+        default one per core (at most ``$FLAPTUI_WORKERS``), 1 designs in
+        this process.  The result does not depend on it.
     progress
         ``progress(done, total, text)`` through the open-loop stability sweep,
         after every design and through the compensator's sweep; ``total`` is
@@ -244,7 +249,9 @@ def robust_sweep(
     )
     open_loop_s = time.perf_counter() - clock
     designs = phases.part("designs")
-    result = sweep_designs(session, request, values, critical, export_dir, designs, cancel)
+    result = sweep_designs(
+        session, request, values, critical, export_dir, designs, cancel, workers
+    )
     if request.design == "section" and (flaps is not None or coverage is not None):
         result.notes.insert(0, "flaps/coverage: not used by the section design (one flap pair)")
     timings = dict(result.timings, open_loop_s=round(open_loop_s, 4))
@@ -307,6 +314,18 @@ class _Columns:
         self.unstable.append(len(d.plant.unstable_poles()))
 
 
+def _design_or_note(
+    session: Session, request: DesignRequest, speed: float, cancel: threading.Event | None
+) -> tuple[DesignedController | str, float]:
+    """The design at ``speed``, or why there is none; and its seconds (in a worker)."""
+    clock = time.perf_counter()
+    try:
+        designed: DesignedController | str = design_at(session, request, speed, cancel=cancel)
+    except NumericalError as exc:  # reported as a note: the other speeds go on
+        designed = str(exc)
+    return designed, time.perf_counter() - clock
+
+
 def sweep_designs(
     session: Session,
     request: DesignRequest,
@@ -315,13 +334,20 @@ def sweep_designs(
     export_dir: str | os.PathLike[str] | None,
     progress: Progress | None,
     cancel: threading.Event | None,
+    workers: int | None = 1,
 ) -> RobustResult:
     """The per-speed loop of `robust_sweep`: a design at every speed.
 
     ``request`` and ``speeds`` are already validated (`design_request`,
     `resolve_speeds`); ``critical`` is stored as the result's ``open_loop``.
-    A speed whose synthesis fails gives ``None`` values and a note.
+    A speed whose synthesis fails gives ``None`` values and a note.  The
+    designs run in ``workers`` processes (`core.control.pool.DesignPool`;
+    ``None``: one per core) and are taken in the order of ``speeds``, so the
+    result, the notes, the exported files and the progress do not depend on
+    the workers.
     """
+    from core.control.pool import DesignPool
+
     cols = _Columns()
     notes: list[str] = []
     exported: list[str] = []
@@ -329,29 +355,28 @@ def sweep_designs(
     elements: list[dict[str, Any]] = []
     flap_count: int | None = None
     start = time.perf_counter()
-    for i, speed in enumerate(speeds):
-        _check_cancel(cancel)
-        clock = time.perf_counter()
-        try:
-            d: DesignedController | None = design_at(session, request, speed, cancel=cancel)
-        except NumericalError as exc:
-            d = None
-            notes.append(f"{speed:g} m/s: no controller ({exc})")
-        cols.add(d)
-        if d is not None:
-            notes.extend(d.notes)
-            for key in ("synthesis", "index", "reduction", "plant"):
-                sums[f"{key}_s"] += d.timings.get(key, 0.0)
-            if request.model == "fe" and flap_count is None:
-                elements = [e.to_dict() for e in d.plant.flapped_elements]
-                flap_count = len(elements)
-            if export_dir is not None:
-                exported.extend(str(p) for p in d.export(export_dir))
-        cols.per_speed.append(round(time.perf_counter() - clock, 4))
-        if progress:
-            g = None if d is None else d.active_gamma
-            text = f"{request.title} at {speed:g} m/s: gamma {gamma_text(g)}"
-            progress(i + 1, len(speeds), text)
+    _check_cancel(cancel)
+    calls = [(session, request, speed) for speed in speeds]
+    with DesignPool(workers) as pool:
+        designs = pool.in_order(_design_or_note, calls, cancel)
+        for i, (speed, (d, seconds)) in enumerate(zip(speeds, designs, strict=True)):
+            cols.add(d if isinstance(d, DesignedController) else None)
+            cols.per_speed.append(round(seconds, 4))
+            if not isinstance(d, DesignedController):
+                notes.append(f"{speed:g} m/s: no controller ({d})")
+            else:
+                notes.extend(d.notes)
+                for key in ("synthesis", "index", "reduction", "plant"):
+                    sums[f"{key}_s"] += d.timings.get(key, 0.0)
+                if request.model == "fe" and flap_count is None:
+                    elements = [e.to_dict() for e in d.plant.flapped_elements]
+                    flap_count = len(elements)
+                if export_dir is not None:
+                    exported.extend(str(p) for p in d.export(export_dir))
+            if progress:
+                g = d.active_gamma if isinstance(d, DesignedController) else None
+                text = f"{request.title} at {speed:g} m/s: gamma {gamma_text(g)}"
+                progress(i + 1, len(speeds), text)
     reduced = request.order is not None
     return RobustResult(
         design=request.design,

@@ -10,6 +10,7 @@ outputs, time in s, continuous time only.  Every function of
 from __future__ import annotations
 
 from collections.abc import Sequence
+from dataclasses import dataclass
 
 import control as ct
 import numpy as np
@@ -114,4 +115,45 @@ def continuous_ss(A: np.ndarray, B: np.ndarray, C: np.ndarray, D: np.ndarray) ->
     return ct.ss(A, B, C, D, dt=0)
 
 
-__all__ = ["SystemLike", "as_abcd", "as_statespace", "continuous_ss"]
+@dataclass(frozen=True)
+class SystemData:
+    """A ``control.StateSpace`` as plain data, to send between processes.
+
+    python-control's systems cannot be pickled (they hold a lambda), and a
+    design process (`core.control.pool`) sends its controllers back: the
+    matrices and the signal names go instead, and `system` rebuilds the same
+    system.
+    """
+
+    A: np.ndarray
+    B: np.ndarray
+    C: np.ndarray
+    D: np.ndarray
+    inputs: tuple[str, ...]
+    outputs: tuple[str, ...]
+    states: tuple[str, ...]
+
+    @classmethod
+    def of(cls, system: ct.StateSpace) -> SystemData:
+        return cls(
+            *(np.asarray(M) for M in (system.A, system.B, system.C, system.D)),
+            inputs=tuple(system.input_labels),
+            outputs=tuple(system.output_labels),
+            states=tuple(system.state_labels),
+        )
+
+    def system(self) -> ct.StateSpace:
+        """The continuous-time system, with its signal names."""
+        return ct.ss(
+            self.A,
+            self.B,
+            self.C,
+            self.D,
+            dt=0,
+            inputs=list(self.inputs),
+            outputs=list(self.outputs),
+            states=list(self.states),
+        )
+
+
+__all__ = ["SystemData", "SystemLike", "as_abcd", "as_statespace", "continuous_ss"]

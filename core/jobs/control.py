@@ -103,6 +103,14 @@ def given_of(resolved: Resolved) -> GivenController | None:
     return given_controller(options["controller"], options["feedback"])
 
 
+def workers_option() -> Any:
+    """The ``workers`` option of the commands that design at many speeds."""
+    return option(
+        spec=Spec(kind="int", ge=1, le=1024),
+        doc="processes designing in parallel (default: one per core)",
+    )
+
+
 @dataclass(frozen=True, kw_only=True)
 class RobustRequest(ControllerChoices):
     """Glover-McFarlane designs over wind speed (`flaptui robust`, F9)."""
@@ -112,6 +120,7 @@ class RobustRequest(ControllerChoices):
     export_dir: str | None = option(
         spec=Spec(kind="str"), doc="folder for the plant and controller files"
     )
+    workers: int | None = workers_option()
 
 
 def robust(
@@ -135,6 +144,7 @@ def robust(
         speeds=s.control.speeds.values(),
         export_dir=export_dir,
         controller=given,
+        workers=resolved.options["workers"],
         progress=progress,
         cancel=cancel,
         **design_arguments(s, s.control.design, request),
@@ -230,10 +240,7 @@ class LayoutRequest(Request):
         spec=Spec(kind="bool"),
         doc="design at every grid speed and interpolate (the method before the search)",
     )
-    workers: int | None = option(
-        spec=Spec(kind="int", ge=1, le=1024),
-        doc="processes designing in parallel (default: one per core)",
-    )
+    workers: int | None = workers_option()
 
 
 def _counts(s: Session) -> list[int]:
