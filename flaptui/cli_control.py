@@ -59,6 +59,7 @@ from flaptui.cli_options import (
     JsonOpt,
     OrderOpt,
     PlotOpt,
+    ResolutionOpt,
     SessionArg,
     SetOpt,
     SpeedOpt,
@@ -212,14 +213,7 @@ def layout(
     ] = None,
     gamma_factor: GammaFactorOpt = None,
     order: OrderOpt = None,
-    resolution: Annotated[
-        float | None,
-        typer.Option(
-            help="Resolve each limit speed to this by bisection inside the grid's bracket "
-            "(m/s; default 0.1).",
-            metavar="M/S",
-        ),
-    ] = None,
+    resolution: ResolutionOpt = None,
     full_grid: Annotated[
         bool,
         typer.Option(

@@ -38,6 +38,7 @@ from flaptui.cli_options import (
     GammaFactorOpt,
     JsonOpt,
     PlotOpt,
+    ResolutionOpt,
     SessionArg,
     SetOpt,
     choice_option,
@@ -282,6 +283,14 @@ def envelope(
         str | None,
         speeds_option("envelope.speeds, else 15 over the schedule's design speeds"),
     ] = None,
+    resolution: ResolutionOpt = None,
+    full_grid: Annotated[
+        bool,
+        typer.Option(
+            "--full-grid",
+            help="Assess every speed of the grid and nothing between (slower; no search).",
+        ),
+    ] = False,
     json_out: JsonOpt = False,
     plot: PlotOpt = True,
     figure: FigureOpt = None,
@@ -294,12 +303,20 @@ def envelope(
     (speed_limit), what stops it (limited_by), and the open-loop limit beside it.
 
     A criterion that cannot be evaluated at a speed counts as failed there, with
-    its reason.
+    its reason.  The limit is searched, not swept: the grid of --speeds brackets
+    the first speed where a criterion fails and bisection resolves it to
+    --resolution, assessing only the speeds the answer needs (listed in the output).
     """
     params, path = open_session_file(session, set_)
     check_figure(figure, inputs_of(params, path))
     request = EnvelopeRequest(
-        design=design, flaps=flaps, coverage=coverage, gamma_factor=gamma_factor, speeds=speeds
+        design=design,
+        flaps=flaps,
+        coverage=coverage,
+        gamma_factor=gamma_factor,
+        speeds=speeds,
+        resolution=resolution,
+        full_grid=full_grid or None,
     )
     data = run("envelope", params, request).to_dict()
     show_result(

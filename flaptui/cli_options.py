@@ -85,6 +85,14 @@ WorkersOpt = Annotated[
     int | None,
     typer.Option(help="Worker processes (default: one per core).", min=1, metavar="N"),
 ]
+ResolutionOpt = Annotated[
+    float | None,
+    typer.Option(
+        help="Resolve each limit speed to this by bisection inside the grid's bracket "
+        "(m/s; default 0.1).",
+        metavar="M/S",
+    ),
+]
 TargetGammaOpt = Annotated[
     float | None,
     typer.Option(help="Robustness target (default control.target_gamma).", metavar="GAMMA"),

@@ -198,6 +198,9 @@ def envelope_words(data: dict) -> list[str]:
     lines = [head, _gain_words(data)]
     if why:
         lines.append(f"why: {why}")
+    method = search_words(data)
+    if method:
+        lines.append(method)
     criteria = _criteria(data)
     if criteria:
         lines.append(
@@ -206,6 +209,22 @@ def envelope_words(data: dict) -> list[str]:
             + f" ({FAIL}: fails, or cannot be evaluated, at that speed)"
         )
     return lines
+
+
+def search_words(data: dict) -> str:
+    """How the speeds were chosen: ``""`` when every grid speed was assessed."""
+    grid, speeds = _numbers(_list(data, "grid")), _numbers(_list(data, "speeds"))
+    resolution = _number(data.get("resolution"))
+    if data.get("method") != "bisection" or not grid:
+        return ""
+    on_grid = [u for u in speeds if u in grid]
+    between = len(speeds) - len(on_grid)
+    words = f"searched: {len(on_grid)} of the {len(grid)} grid speeds assessed"
+    if between:
+        words += f", and {between} between them by bisection"
+        if resolution is not None:
+            words += f" to {resolution:g} m/s"
+    return words + " (full_grid assesses every grid speed)"
 
 
 def _failure_words(criterion: dict, value: Any) -> str:

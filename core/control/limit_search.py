@@ -262,12 +262,20 @@ class LimitSearch:
         values = [p.gamma for _, p in seen if p.gamma is not None]
         falls = any(b < a for a, b in itertools.pairwise(values))
         if broken or falls:
-            self.fallback = True
-            self.notes.append(
+            self.fall_back(
                 "gamma is not monotone over the speeds computed ("
                 + ", ".join(f"{p.speed:g}: {_words(p)}" for _, p in seen)
                 + "): every grid speed designed"
             )
+
+    def fall_back(self, note: str) -> None:
+        """Design every grid speed from now on (then bisect the first failure's
+        bracket), saying why in ``note``: what was computed is not monotone.  For a
+        caller whose verdict has more to it than gamma (the envelope's criteria);
+        call it only while the grid is searched (after a grid speed's `record`)."""
+        if not self._every_grid_speed():
+            self.fallback = True
+            self.notes.append(note)
 
     # ---- the bisection phase
 

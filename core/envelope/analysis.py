@@ -25,7 +25,13 @@ off that one loop:
 Without a stable loop the index, the margins and the buffeting response do
 not exist: those criteria fail there as not evaluated, as does any criterion
 whose computation fails numerically.  The verdict is
-`core.envelope.criteria.envelope_limit`.
+`core.envelope.criteria.envelope_limit`, read on the speeds assessed.
+
+The speeds are searched, not swept (`core.control.limit_search.LimitSearch`,
+the flap layout's search): the grid brackets the first speed where a
+criterion fails, bisection resolves it to ``resolution``; a criterion's
+margin that rises between assessed grid speeds (`MARGIN_RISE`) makes the
+search assess every grid speed.  ``docs/method-schedule.md`` section 6.
 
 Speed (2400 m bridge, 11 flaps, 144 states, 15 speeds, one BLAS thread): 35 s
 of CPU, of which the schedule 10-12 s and, per speed, the index with the 22
@@ -36,6 +42,7 @@ failures 1.2 s, the margins 0.26 s and the buffeting response 0.22 s
 from __future__ import annotations
 
 import dataclasses
+import itertools
 import math
 import threading
 import time
@@ -49,6 +56,7 @@ from core.buffeting import BuffetingModel, closed_loop_flaps
 from core.control import closed_loop, size_scale
 from core.control.assessment import exact_delay_margins, pade_note
 from core.control.faults import fault_cases
+from core.control.limit_search import RESOLUTION, LimitSearch, Probe
 from core.control.nominal import loop_index
 from core.control.robustness import stable_spectrum
 from core.control.schedule import (
@@ -67,6 +75,7 @@ from core.envelope.criteria import (
     Reading,
     envelope_limit,
     limits,
+    margin,
     not_evaluated,
 )
 from core.errors import InputError, NumericalError, Problem
@@ -77,6 +86,11 @@ from core.session import Envelope, Session, check_key
 
 #: Speeds assessed when neither the call nor ``envelope.speeds`` gives them.
 DEFAULT_COUNT = 15
+
+#: The search assesses every grid speed after a criterion's normalised margin rises
+#: by more than this between two assessed grid speeds (the margins of the 2400 m and
+#: Great Belt examples rise by at most 0.001 where they are flat).
+MARGIN_RISE = 0.01
 
 #: Measured CPU cost (s) of one speed's steps at 144 plant states (2400 m
 #: bridge, 11 flaps, one BLAS thread; the mean over its 15 default speeds),
@@ -351,6 +365,8 @@ def run_envelope(
     gamma_factor: float | None = None,
     speeds: Sequence[float] | None = None,
     schedule: ScheduledController | None = None,
+    resolution: float = RESOLUTION,
+    full_grid: bool = False,
     progress: Progress | None = None,
     cancel: threading.Event | None = None,
 ) -> EnvelopeResult:
@@ -373,6 +389,14 @@ def run_envelope(
     schedule
         A scheduled controller designed with this session (its actuator
         checked), instead of designing one.
+    resolution
+        The limit is searched, not swept: the grid of ``speeds`` brackets
+        the first speed where a criterion fails (about ``log2(n)`` speeds
+        assessed) and bisection resolves it to ``resolution`` m/s (at least
+        0.001).  Where the verdict is seen to hold again above a failure,
+        every grid speed is assessed (a note says so).
+    full_grid
+        Assess every grid speed and nothing between (the limit on the grid).
     progress, cancel
         ``progress(done, total, text)`` in estimated CPU milliseconds (the
         schedule, then each speed); ``cancel`` checked between the criteria.
@@ -405,11 +429,13 @@ def run_envelope(
     guess = len(sched.speeds) if sched.speeds else SCHEDULE_GUESS
     schedule_cost = OPEN_LOOP_COST + guess * GAINS_COST + (guess - 1) * sched.checks * CHECK_COST
     count = len(given) if given is not None else DEFAULT_COUNT
+    # the search assesses about log2(n) grid speeds and as many in the bracket
+    expected = count if full_grid else min(count, 2 * math.ceil(math.log2(count + 1)))
     phases = Phases(
         progress,
         [
             ("schedule", 0.0 if schedule is not None else schedule_cost * scale),
-            *((f"speed {i}", per_speed * scale) for i in range(count)),
+            ("speeds", expected * per_speed * scale),
         ],
     )
     timings = {"schedule": 0.0}
@@ -429,26 +455,20 @@ def run_envelope(
         values = [round(float(u), 6) for u in np.linspace(first, last, DEFAULT_COUNT)]
     notes = _range_notes(schedule, values)
     shared = _Shared(session, schedule)
-    rows: list[dict[str, Reading]] = []
-    for i, speed in enumerate(values):
-        check_cancel(cancel)
-        name = f"speed {i}"
-
-        def report(done: float, text: str, name=name, speed=speed) -> None:
-            phases.report(name, done, shared.steps[-1], f"{speed:g} m/s: {text}")
-
-        rows.append(_assess(shared, speed, notes, report, cancel))
+    search = LimitSearch(values, math.nan, resolution, full_grid)  # the criteria decide
+    rows = _assess_speeds(shared, search, phases, notes, cancel)
+    assessed = sorted(rows)
     criteria = {
-        name: Criterion(limit, tuple(row[name] for row in rows))
+        name: Criterion(limit, tuple(rows[u][name] for u in assessed))
         for name, limit in shared.limits.items()
     }
-    verdict = envelope_limit(values, criteria)
+    verdict = envelope_limit(assessed, criteria)
     low, kind = _open_loop(schedule)
     timings.update(shared.clock)
     timings["total"] = time.perf_counter() - started
     phases.finish(f"envelope over {len(values)} speeds: {verdict.limited_by}")
     return EnvelopeResult(
-        speeds=values,
+        speeds=assessed,
         criteria=criteria,
         verdict=verdict,
         open_loop_limit=low,
@@ -458,7 +478,77 @@ def run_envelope(
         schedule=schedule,
         notes=notes,
         timings=timings,
+        grid=values,
+        method="full-grid" if full_grid else "bisection",
+        resolution=None if full_grid else float(resolution),
     )
+
+
+def _assess_speeds(
+    sh: _Shared,
+    search: LimitSearch,
+    phases: Phases,
+    notes: list[str],
+    cancel: threading.Event | None,
+) -> dict[float, dict[str, Reading]]:
+    """Every criterion at the speeds the search asks for (`core.control.limit_search`):
+    the grid's first failing speed bracketed, then bisected; ``{speed: readings}``."""
+    rows: dict[float, dict[str, Reading]] = {}
+    per_speed = float(sh.steps[-1])
+    total = per_speed * _expected_speeds(search)
+    while not search.done:
+        for speed, _ in search.wanted():
+            check_cancel(cancel)
+            base = per_speed * len(rows)
+
+            def report(done: float, text: str, base=base, speed=speed) -> None:
+                # more speeds than expected (a fallback): the bar waits just below full
+                step = min(base + done, 0.99 * total)
+                phases.report("speeds", step, total, f"{speed:g} m/s: {text}")
+
+            rows[speed] = _assess(sh, speed, notes, report, cancel)
+            holds = all(r.ok for r in rows[speed].values())
+            searched = not search.fallback
+            search.record(Probe(speed, holds, None, None, None, by="criteria"))
+            if speed in search.grid and searched:
+                # the search's own check sees a pass above a failure; the margins say more
+                why = _rising_margin(sh, search.grid, rows)
+                if why is None and search.fallback:
+                    why = "every criterion holds at a speed above one where one fails"
+                if why is not None:
+                    search.fall_back(why)
+                    notes.append(f"{why}: every grid speed assessed")
+    return rows
+
+
+def _rising_margin(
+    sh: _Shared, grid: list[float], rows: dict[float, dict[str, Reading]]
+) -> str | None:
+    """Why the search cannot be trusted, if it cannot: a criterion's margin that rises
+    by more than `MARGIN_RISE` from one assessed grid speed to the next (a failure
+    could hide between speeds the search skips), else ``None``."""
+    at = sorted(u for u in rows if u in grid)
+    for name, limit in sh.limits.items():
+        seen = [(u, margin(limit, rows[u][name])) for u in at]
+        seen = [(u, m) for u, m in seen if m is not None]
+        for (u0, m0), (u1, m1) in itertools.pairwise(seen):
+            if m1 > m0 + MARGIN_RISE:
+                return (
+                    f"{name}: its margin rises from {m0:.3g} at {u0:g} m/s to {m1:.3g} at "
+                    f"{u1:g} m/s, so a failure could lie between the speeds searched"
+                )
+    return None
+
+
+def _expected_speeds(search: LimitSearch) -> int:
+    """The speeds a search assesses when the limit lies inside the grid: the grid's
+    bisection and the bracket's (every grid speed with ``full_grid``)."""
+    n = len(search.grid)
+    if search.full_grid or n < 2:
+        return n
+    step = max(b - a for a, b in itertools.pairwise(search.grid))
+    inside = max(1, math.ceil(math.log2(max(step / search.resolution, 1.0))))
+    return min(n, math.ceil(math.log2(n + 1))) + inside
 
 
 def _range_notes(schedule: ScheduledController, speeds: list[float]) -> list[str]:

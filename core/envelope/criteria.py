@@ -266,7 +266,8 @@ class EnvelopeResult(Result):
     Attributes
     ----------
     speeds : list of float
-        Assessed mean wind speeds (m/s), ascending.
+        Assessed mean wind speeds (m/s), ascending: the grid speeds the
+        search needed and its bisection speeds between them.
     criteria : dict of str to Criterion
         In the order of `CRITERIA` (``single_failure`` only with
         ``envelope.failures``).
@@ -283,6 +284,14 @@ class EnvelopeResult(Result):
     notes : list of str
     timings : dict
         Seconds (wall clock) per step, summed over the speeds.
+    grid : list of float
+        The speeds asked for (``envelope.speeds`` or the default), m/s.
+    method : str
+        ``"bisection"`` (the limit searched on the grid, then resolved to
+        ``resolution`` m/s) or ``"full-grid"`` (every grid speed, nothing
+        between).
+    resolution : float or None
+        The bisection's resolution (m/s); ``None`` with ``"full-grid"``.
     """
 
     speeds: list[float]
@@ -295,6 +304,9 @@ class EnvelopeResult(Result):
     schedule: Any
     notes: list[str] = field(default_factory=list)
     timings: dict[str, float] = field(default_factory=dict)
+    grid: list[float] = field(default_factory=list)
+    method: str = "full-grid"
+    resolution: float | None = None
 
     repr_fields = ("speeds", "speed_limit", "limited_by", "open_loop_limit", "criteria", "notes")
 
@@ -323,10 +335,14 @@ class EnvelopeResult(Result):
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready (every number finite or ``None``): ``kind, speeds, criteria,
         speed_limit, limited_by, limited_by_all, limited_by_text, open_loop_limit,
-        open_loop_kind, design, flaps, schedule, notes, timings``."""
+        open_loop_kind, design, flaps, schedule, notes, timings, grid, method,
+        resolution``."""
         return {
             "kind": "envelope",
             "speeds": [float(s) for s in self.speeds],
+            "grid": [float(s) for s in self.grid or self.speeds],
+            "method": self.method,
+            "resolution": self.resolution,
             "criteria": {name: c.to_dict() for name, c in self.criteria.items()},
             "speed_limit": finite_or_none(self.verdict.speed_limit),
             "limited_by": self.verdict.limited_by,

@@ -111,6 +111,14 @@ def workers_option() -> Any:
     )
 
 
+def resolution_option() -> Any:
+    """The ``resolution`` option of the commands that search a limit speed."""
+    return option(
+        spec=Spec(kind="float", unit="m/s", ge=0.001, le=10),
+        doc="bisection resolution of each limit speed (default 0.1 m/s)",
+    )
+
+
 @dataclass(frozen=True, kw_only=True)
 class RobustRequest(ControllerChoices):
     """Glover-McFarlane designs over wind speed (`flaptui robust`, F9)."""
@@ -232,10 +240,7 @@ class LayoutRequest(Request):
     )
     gamma_factor: float | None = option(key="control.gamma_factor", doc="gamma / gamma_min")
     order: int | str | None = option(key="control.order", doc="reduced order, or none")
-    resolution: float | None = option(
-        spec=Spec(kind="float", unit="m/s", ge=0.001, le=10),
-        doc="bisection resolution of each limit speed (default 0.1 m/s)",
-    )
+    resolution: float | None = resolution_option()
     full_grid: bool | None = option(
         spec=Spec(kind="bool"),
         doc="design at every grid speed and interpolate (the method before the search)",

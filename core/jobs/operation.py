@@ -22,7 +22,7 @@ import threading
 from dataclasses import dataclass
 from typing import Any
 
-from core.jobs.control import DesignChoices, flap_arguments
+from core.jobs.control import DesignChoices, flap_arguments, resolution_option
 from core.jobs.request import option
 from core.progress import Progress
 from core.session import Session, Spec
@@ -64,6 +64,11 @@ class EnvelopeRequest(DesignChoices):
 
     design: str | None = option(spec=Spec(kind="choice", choices=("fe",)), doc="fe only")
     speeds: str | None = option(key="envelope.speeds", doc="mean wind speeds (m/s)")
+    resolution: float | None = resolution_option()
+    full_grid: bool | None = option(
+        spec=Spec(kind="bool"),
+        doc="assess every speed of the grid and nothing between (no search)",
+    )
 
 
 def schedule(
@@ -108,13 +113,16 @@ def envelope(
     cancel: threading.Event | None = None,
 ):
     """The operating envelope; returns a `core.envelope.EnvelopeResult`."""
+    from core.control.limit_search import RESOLUTION
     from core.envelope import run_envelope
 
     resolved = request.resolve(session)
-    s = resolved.session
+    s, o = resolved.session, resolved.options
     return run_envelope(
         s,
-        design=resolved.options["design"],
+        design=o["design"],
+        resolution=o["resolution"] or RESOLUTION,
+        full_grid=bool(o["full_grid"]),
         progress=progress,
         cancel=cancel,
         **schedule_arguments(s, request),

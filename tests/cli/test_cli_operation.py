@@ -66,9 +66,14 @@ def test_envelope_json_has_the_issue_keys_and_says_what_limits_it():
     for name in ("stable", "gamma", "delay_margin", "flap_angle", "flap_rate", "single_failure"):
         entry = data["criteria"][name]
         assert set(entry) >= {"values", "limit", "ok"}
-        assert len(entry["values"]) == len(entry["ok"]) == 3
+        assert len(entry["values"]) == len(entry["ok"]) == len(data["speeds"])
+    assert len(data["grid"]) == 3 and set(data["speeds"]) >= {data["grid"][0]}
+    assert data["method"] == "bisection" and data["resolution"] == 0.1
     assert data["open_loop_limit"] == pytest.approx(77.43, abs=0.05)
-    assert data["speed_limit"] in (None, 64.0) and data["limited_by"] == "flap_angle"
+    # the grid's bracket is [64, 72): the search resolves it to 0.1 m/s
+    assert 64.0 <= data["speed_limit"] < 72.0 and data["limited_by"] == "flap_angle"
+    above = next(u for u in data["speeds"] if u > data["speed_limit"])
+    assert above - data["speed_limit"] <= 0.1
     assert "flap_angle" in data["limited_by_text"]
 
 

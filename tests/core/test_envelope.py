@@ -41,6 +41,12 @@ def small(*overrides: str):
     return load_session("great-belt", [*SMALL, *overrides])[0]
 
 
+def grid_envelope(session, **kwargs):
+    """The envelope at every speed given, nothing between: the criteria at known speeds
+    (the search is tested at the end of the module)."""
+    return run_envelope(session, full_grid=True, **kwargs)
+
+
 @pytest.fixture(scope="module")
 def schedule():
     return design_schedule(small(), flaps=3, speeds=DESIGN_SPEEDS)
@@ -48,7 +54,7 @@ def schedule():
 
 @pytest.fixture(scope="module")
 def base(schedule):
-    return run_envelope(small(), schedule=schedule, speeds=SPEEDS)
+    return grid_envelope(small(), schedule=schedule, speeds=SPEEDS)
 
 
 @pytest.fixture(scope="module")
@@ -146,7 +152,7 @@ def test_a_numerical_failure_counts_as_failed(schedule, monkeypatch):
 
     monkeypatch.setattr(envelope_analysis, "closed_loop_flaps", failing)
     session = small("envelope.failures=false")
-    result = run_envelope(session, schedule=schedule, speeds=[60.0, 64.0, 68.0])
+    result = grid_envelope(session, schedule=schedule, speeds=[60.0, 64.0, 68.0])
     assert "single_failure" not in result.criteria
     reading = result.criteria["flap_angle"].readings[1]
     assert not reading.ok and not reading.evaluated
@@ -155,7 +161,7 @@ def test_a_numerical_failure_counts_as_failed(schedule, monkeypatch):
 
 
 def test_every_criterion_holding_is_limited_by_the_range(schedule):
-    result = run_envelope(small("envelope.failures=false"), schedule=schedule, speeds=[60, 64])
+    result = grid_envelope(small("envelope.failures=false"), schedule=schedule, speeds=[60, 64])
     assert result.speed_limit == 64.0 and result.limited_by == RANGE
     assert "at least" in result.to_dict()["limited_by_text"]
 
@@ -167,7 +173,7 @@ def test_a_smaller_flap_angle_limit_lowers_the_envelope(base, schedule):
     peaks = base.criteria["flap_angle"].readings
     # between the peaks at 64 and 68 m/s: 68 m/s fails now
     limit = math.sqrt(peaks[1].value * peaks[2].value)
-    tight = run_envelope(
+    tight = grid_envelope(
         small(f"actuator.max_angle_deg={limit:.6g}"), schedule=schedule, speeds=SPEEDS
     )
     check_invariants(tight)
@@ -175,7 +181,7 @@ def test_a_smaller_flap_angle_limit_lowers_the_envelope(base, schedule):
     assert tight.limited_by == "flap_angle"
     assert f"> {limit:.4g} deg (actuator.max_angle_deg) at 68 m/s" in tight.verdict.text
     # below the first peak: no envelope at all
-    none = run_envelope(
+    none = grid_envelope(
         small("actuator.max_angle_deg=0.001", "envelope.failures=false"),
         schedule=schedule,
         speeds=SPEEDS[:2],
@@ -187,8 +193,8 @@ def test_a_smaller_flap_angle_limit_lowers_the_envelope(base, schedule):
 def test_a_longer_delay_lowers_the_envelope(base, delayed_schedule):
     # 30 x the delay: 0.02 s without one, 3.02 s with 0.1 s (the margin is 2.5 s at 72 m/s)
     factor = "envelope.delay_factor=30"
-    without = run_envelope(small(factor), schedule=base.schedule, speeds=SPEEDS)
-    delayed = run_envelope(small(factor, *DELAYED), schedule=delayed_schedule, speeds=SPEEDS)
+    without = grid_envelope(small(factor), schedule=base.schedule, speeds=SPEEDS)
+    delayed = grid_envelope(small(factor, *DELAYED), schedule=delayed_schedule, speeds=SPEEDS)
     check_invariants(without)
     check_invariants(delayed)
     assert without.speed_limit == base.speed_limit == 72.0
@@ -200,8 +206,8 @@ def test_a_longer_delay_lowers_the_envelope(base, delayed_schedule):
 
 
 def test_a_larger_delay_factor_lowers_the_envelope(delayed_schedule):
-    loose = run_envelope(small(*DELAYED), schedule=delayed_schedule, speeds=SPEEDS[2:5])
-    tight = run_envelope(
+    loose = grid_envelope(small(*DELAYED), schedule=delayed_schedule, speeds=SPEEDS[2:5])
+    tight = grid_envelope(
         small("envelope.delay_factor=30", *DELAYED), schedule=delayed_schedule, speeds=SPEEDS[2:5]
     )
     assert loose.speed_limit == 72.0 and tight.speed_limit == 68.0
@@ -215,7 +221,7 @@ def test_a_larger_delay_factor_lowers_the_envelope(delayed_schedule):
 
 def test_fewer_flaps_lower_the_envelope(base):
     session = small()
-    fewer = run_envelope(
+    fewer = grid_envelope(
         session, schedule=design_schedule(session, flaps=2, speeds=DESIGN_SPEEDS), speeds=SPEEDS
     )
     check_invariants(fewer)
@@ -294,7 +300,7 @@ def test_flap_rate_peak_is_davenport_of_the_rate_spectrum(base, schedule):
     assert base.criteria["flap_rate"].readings[at].value == pytest.approx(expected, rel=1e-12)
     # a rate limit between the peaks at 68 and 72 m/s limits the envelope at 68
     limit = math.sqrt(base.criteria["flap_rate"].readings[2].value * expected)
-    rated = run_envelope(
+    rated = grid_envelope(
         small(f"actuator.max_rate_deg_s={limit:.6g}", "envelope.failures=false"),
         schedule=schedule,
         speeds=[68.0, 72.0],
@@ -318,13 +324,13 @@ def test_flap_rate_peak_is_davenport_of_the_rate_spectrum(base, schedule):
 )
 def test_bad_requests_name_their_key(schedule, kwargs, path):
     with pytest.raises(InputError) as caught:
-        run_envelope(small(), schedule=schedule, **kwargs)
+        grid_envelope(small(), schedule=schedule, **kwargs)
     assert path in caught.value.paths
 
 
 def test_a_schedule_of_another_actuator_is_refused(schedule):
     with pytest.raises(InputError) as caught:
-        run_envelope(small(*DELAYED), schedule=schedule, speeds=[60.0])
+        grid_envelope(small(*DELAYED), schedule=schedule, speeds=[60.0])
     assert caught.value.paths == ["schedule"]
     assert "actuator.delay_s" in str(caught.value)
 
@@ -332,7 +338,7 @@ def test_a_schedule_of_another_actuator_is_refused(schedule):
 def test_progress_is_honest_and_cancel_stops(schedule):
     calls = []
     session = small("envelope.failures=false")
-    run_envelope(
+    grid_envelope(
         session, schedule=schedule, speeds=[60.0, 64.0], progress=lambda *a: calls.append(a)
     )
     done = [c[0] for c in calls]
@@ -344,4 +350,70 @@ def test_progress_is_honest_and_cancel_stops(schedule):
         cancel.set()
 
     with pytest.raises(Cancelled):
-        run_envelope(session, schedule=schedule, speeds=[60.0], progress=stop, cancel=cancel)
+        grid_envelope(session, schedule=schedule, speeds=[60.0], progress=stop, cancel=cancel)
+
+
+# -- the search (issue 18): the grid brackets the limit, bisection resolves it -----------
+
+TIGHT_ANGLE = 0.0164  # deg: between the peaks at 64 (0.009) and 68 m/s (0.03)
+
+
+def test_the_search_resolves_the_limit_inside_the_grid_s_bracket(schedule):
+    session = small(f"actuator.max_angle_deg={TIGHT_ANGLE}", "envelope.failures=false")
+    grid = grid_envelope(session, schedule=schedule, speeds=SPEEDS)
+    found = run_envelope(session, schedule=schedule, speeds=SPEEDS, resolution=0.25)
+    assert grid.speed_limit == 64.0 and grid.method == "full-grid"
+    check_invariants(found)
+    data = found.to_dict()
+    assert data["method"] == "bisection" and data["resolution"] == 0.25
+    assert data["grid"] == SPEEDS and found.limited_by == "flap_angle"
+    # the limit passes, lies inside the grid's bracket and the next speed assessed fails
+    limit = found.speed_limit
+    assert 64.0 <= limit < 68.0
+    above = found.speeds[found.speeds.index(limit) + 1]
+    assert 0 < above - limit <= 0.25
+    # the same loops as the full grid's at the speeds both assessed
+    for name, criterion in found.criteria.items():
+        for u, reading in zip(found.speeds, criterion.readings, strict=True):
+            if u in SPEEDS:
+                same = grid.criteria[name].readings[SPEEDS.index(u)]
+                assert reading.value == same.value and reading.ok == same.ok
+    # an independent check of the crossing: the full grid on the two speeds around it
+    pair = grid_envelope(session, schedule=schedule, speeds=[limit, above])
+    assert pair.speed_limit == limit and pair.limited_by == "flap_angle"
+    assert len(found.speeds) < len(SPEEDS) + 4  # log2 of the grid, then the bracket's
+
+
+def test_a_limit_at_the_end_of_the_grid_assesses_few_speeds(schedule):
+    session = small("envelope.failures=false")
+    speeds = [60.0 + 1.0 * i for i in range(13)]  # 60:72:1, every criterion holds
+    found = run_envelope(session, schedule=schedule, speeds=speeds)
+    assert found.speed_limit == 72.0 and found.limited_by == RANGE
+    assert set(found.speeds) <= set(speeds) and len(found.speeds) <= 4  # ceil(log2(14))
+    assert found.method == "bisection" and found.to_dict()["grid"] == speeds
+
+
+def test_a_rising_margin_falls_back_to_every_grid_speed(schedule, monkeypatch):
+    real = envelope_analysis._flaps
+    angle = {72.0: 14.0, 76.0: 1.0}  # deg against the 15 deg limit: the margin rises
+
+    def dipping(sh, loop, notes, cancel):
+        out = real(sh, loop, notes, cancel)
+        if loop.speed in angle:
+            out["flap_angle"] = sh.limits["flap_angle"].judge(angle[loop.speed])
+        return out
+
+    monkeypatch.setattr(envelope_analysis, "_flaps", dipping)
+    session = small("envelope.failures=false")
+    found = run_envelope(session, schedule=schedule, speeds=SPEEDS)
+    grid = grid_envelope(session, schedule=schedule, speeds=SPEEDS)
+    assert set(SPEEDS) <= set(found.speeds)  # every grid speed assessed
+    assert any("flap_angle: its margin rises" in n for n in found.notes)
+    assert grid.speed_limit == 72.0 and 72.0 <= found.speed_limit < 76.0
+    check_invariants(found)
+
+
+def test_the_search_options_are_checked(schedule):
+    with pytest.raises(InputError) as caught:
+        run_envelope(small(), schedule=schedule, speeds=SPEEDS, resolution=0.0)
+    assert caught.value.paths == ["resolution"]
