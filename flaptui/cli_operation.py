@@ -41,6 +41,7 @@ from flaptui.cli_options import (
     ResolutionOpt,
     SessionArg,
     SetOpt,
+    WorkersOpt,
     choice_option,
     speeds_option,
 )
@@ -240,6 +241,7 @@ def schedule(
             "very speed (one more design per check).",
         ),
     ] = True,
+    workers: WorkersOpt = None,
     json_out: JsonOpt = False,
     plot: PlotOpt = True,
     figure: FigureOpt = None,
@@ -259,6 +261,7 @@ def schedule(
         coverage=coverage,
         gamma_factor=gamma_factor,
         pointwise=pointwise,
+        workers=workers,
     )
     data = run("schedule", params, request).to_dict()
     show_result(
@@ -291,6 +294,7 @@ def envelope(
             help="Assess every speed of the grid and nothing between (slower; no search).",
         ),
     ] = False,
+    workers: WorkersOpt = None,
     json_out: JsonOpt = False,
     plot: PlotOpt = True,
     figure: FigureOpt = None,
@@ -317,6 +321,7 @@ def envelope(
         speeds=speeds,
         resolution=resolution,
         full_grid=full_grid or None,
+        workers=workers,
     )
     data = run("envelope", params, request).to_dict()
     show_result(

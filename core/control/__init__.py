@@ -27,9 +27,14 @@
   (`fault_cases`).
 * `nominal` -- the robustness index of one loop by the failure analysis's fast
   method (`loop_index`).
+* `observer` -- the central controller in observer form, whose gains can be
+  interpolated along the speed (`observer_gains`, `separation_spectra`).
 * `schedule` -- one controller for every wind speed: the central controllers in
   observer form, their gains interpolated, checked at frozen speeds
   (`design_schedule`, `ScheduledController`).
+* `pool` -- independent designs in parallel processes (`DesignPool`).
+* `limit_search` -- the speed up to which a design meets a target, by
+  bracketing and bisection (`LimitSearch`, `search_limits`).
 * `controller_file` -- controller files: the ``.npz``/``.mat`` export of a
   design and a controller designed elsewhere read back, matched to a plant
   by signal name (`given_controller`, `GivenController`).

@@ -138,7 +138,9 @@ class DesignPool:
 
         The workers are kept busy (one call queued ahead of them); with one
         worker each call runs when the previous result has been taken, so a
-        caller's progress follows the work.
+        caller's progress follows the work.  A caller that stops taking
+        results (a search that has its answer) leaves only the calls already
+        running to finish.
         """
         waiting = iter(calls)
         queue: deque[cf.Future] = deque()
@@ -151,12 +153,16 @@ class DesignPool:
                     return
                 queue.append(self.submit_cancellable(function, *args, cancel=cancel))
 
-        fill()
-        while queue:
-            while not queue[0].done():
-                self.completed([queue[0]], cancel)
-            yield queue.popleft().result()
+        try:
             fill()
+            while queue:
+                while not queue[0].done():
+                    self.completed([queue[0]], cancel)
+                yield queue.popleft().result()
+                fill()
+        finally:  # the caller stopped early (or failed): the calls not started are not run
+            for future in queue:
+                future.cancel()
 
     def completed(
         self, futures: Iterable[cf.Future], cancel: threading.Event | None = None

@@ -1,18 +1,10 @@
 """One controller for every wind speed: the scheduled observer-form controller.
 
 At each design speed ``U_i`` the Glover-McFarlane central controller of the
-bridge plant (`core.control.coprime.ncfsyn`, design ``"fe"``) is written in its
-observer form (``docs/method-schedule.md`` section 2; McFarlane & Glover 1990,
-Sefton & Glover 1990)::
-
-    xi' = (A + B F) xi + H nu,     u = F xi + D^T nu,     nu = (C + D F) xi - y
-    F = -S^-1 (D^T C + B^T X),     H = gamma^2 (L^T)^-1 Z C^T,   L^T = (1 - gamma^2) I + Z X
-
-with ``X``, ``Z`` the two Riccati solutions and ``gamma = factor * gamma_min``
-at ``U_i``.  It equals the central controller exactly (tests), and with the
-plant ``(A, B, C, D)`` in the loop its closed-loop poles are those of
-``A + B F`` and of ``A + (H - B D^T) R^-1 C`` (``R = I + D D^T``): the
-separation principle.
+bridge plant (design ``"fe"``) is written in its observer form
+(`core.control.observer`: state feedback ``F``, observer gain ``H``; on its
+own plant the loop's poles are those of ``A + B F`` and of the observer, the
+separation principle).
 
 Scheduled on a speed ``U`` (the estimated mean wind), the controller keeps this
 form with the **plant model at U** (`core.plant.lpv`, exact at every speed)
@@ -34,19 +26,26 @@ has no common state coordinates along the speed to interpolate in, so
 
 from __future__ import annotations
 
+import itertools
 import threading
 import time
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from core.control.coprime import _gamma_min_xz, ncf_riccati
 from core.control.costs import size_scale
 from core.control.nominal import loop_index
+from core.control.observer import (
+    ObserverGains,
+    observer_controller,
+    observer_gains,
+    separation_spectra,
+)
 from core.control.open_loop import OpenLoopCritical, open_loop_critical
+from core.control.pool import DesignPool
 from core.control.request import design_request
 from core.control.robustness import stable_spectrum
 from core.errors import InputError, NumericalError, Problem
@@ -75,21 +74,6 @@ MIN_INTERVAL = 0.25
 GAINS_COST = 0.75
 CHECK_COST = 0.25
 OPEN_LOOP_COST = 2.5
-
-
-@dataclass(frozen=True, eq=False)
-class ObserverGains:
-    """The observer form of the central controller at one design speed.
-
-    ``F`` (m, n) state feedback, ``H`` (n, p) observer gain (module
-    docstring); ``gamma_design = factor * gamma_min`` at that speed.
-    """
-
-    speed: float
-    F: NDArray[np.float64]
-    H: NDArray[np.float64]
-    gamma_design: float
-    gamma_min: float
 
 
 @dataclass(frozen=True)
@@ -142,48 +126,6 @@ def speed_segments(
     u = np.clip(at, s[0], s[-1])
     i = np.minimum(np.searchsorted(s, u, side="right") - 1, s.size - 2)
     return i, (u - s[i]) / (s[i + 1] - s[i])
-
-
-def observer_gains(
-    A: NDArray,
-    B: NDArray,
-    C: NDArray,
-    D: NDArray,
-    factor: float,
-    speed: float = 0.0,
-    cancel: threading.Event | None = None,
-) -> ObserverGains:
-    """`ObserverGains` of the central controller of ``(A, B, C, D)`` at ``factor * gamma_min``.
-
-    Raises `NumericalError` when the Riccati equations have no stabilising
-    solution (the plant is not stabilisable or not detectable).
-    """
-    X, Z = ncf_riccati(A, B, C, D, cancel=cancel)
-    g_min = _gamma_min_xz(X, Z)
-    gamma = factor * g_min
-    n, m = B.shape
-    S = np.eye(m) + D.T @ D
-    F = -np.linalg.solve(S, D.T @ C + B.T @ X)
-    Lt = (1.0 - gamma**2) * np.eye(n) + Z @ X
-    H = np.linalg.solve(Lt, gamma**2 * (Z @ C.T))
-    return ObserverGains(float(speed), F, H, float(gamma), float(g_min))
-
-
-def observer_controller(
-    A: NDArray, B: NDArray, C: NDArray, D: NDArray, F: NDArray, H: NDArray
-) -> tuple[NDArray, NDArray, NDArray, NDArray]:
-    """``(Ak, Bk, Ck, Dk)`` of the observer-form controller (positive feedback ``u = K y``)."""
-    CF = C + D @ F
-    return A + B @ F + H @ CF, -H, F + D.T @ CF, -D.T.copy()
-
-
-def separation_spectra(
-    A: NDArray, B: NDArray, C: NDArray, D: NDArray, F: NDArray, H: NDArray
-) -> NDArray[np.complex128]:
-    """The closed-loop poles of the observer-form controller on its own model."""
-    R = np.eye(C.shape[0]) + D @ D.T
-    observer = A + (H - B @ D.T) @ np.linalg.solve(R, C)
-    return np.concatenate([np.linalg.eigvals(A + B @ F), np.linalg.eigvals(observer)])
 
 
 @dataclass(frozen=True, eq=False)
@@ -303,10 +245,13 @@ def check_design_choice(design: str | None) -> None:
 
 
 def _default_speeds(
-    session: Session, critical: OpenLoopCritical, gains_at, notes: list[str]
+    session: Session, critical: OpenLoopCritical, gains_along, notes: list[str]
 ) -> list[ObserverGains]:
     """Design speeds every ``spacing`` from below the open-loop critical speed while
-    ``gamma_min <= control.schedule.max_gamma``."""
+    ``gamma_min <= control.schedule.max_gamma``.
+
+    ``gains_along(speeds)`` yields the designs in order; the pool designs a
+    few speeds ahead, so the ones past the end are the only work wasted."""
     sched = session.control.schedule
     step = sched.spacing
     first = critical.flutter or critical.divergence
@@ -318,11 +263,14 @@ def _default_speeds(
         )
     else:
         start = max(step, step * np.floor(START_FRACTION * first / step))
+    speeds = [float(start)]
+    while len(speeds) < sched.max_designs:
+        speeds.append(round(speeds[-1] + step, 10))
     found: list[ObserverGains] = []
-    speed = float(start)
-    while len(found) < sched.max_designs:
+    designs = gains_along(speeds)
+    for speed in speeds:
         try:
-            g = gains_at(speed)
+            g = next(designs)
         except NumericalError as exc:
             notes.append(f"{speed:g} m/s: no design ({exc}): the schedule ends below")
             break
@@ -333,7 +281,6 @@ def _default_speeds(
             )
             break
         found.append(g)
-        speed = round(speed + step, 10)
     else:
         notes.append(
             f"the default design speeds stop at control.schedule.max_designs "
@@ -359,6 +306,7 @@ def design_schedule(
     gamma_factor: float | None = None,
     speeds: list[float] | None = None,
     pointwise: bool = False,
+    workers: int | None = None,
     progress: Progress | None = None,
     cancel: threading.Event | None = None,
 ) -> ScheduledController:
@@ -380,6 +328,11 @@ def design_schedule(
         Also compute, at every check speed, the index of the controller
         designed at that speed (`FrozenCheck.gamma_pointwise`; one more
         Riccati pair per check).
+    workers
+        Processes designing and checking in parallel
+        (`core.control.pool.DesignPool`; default one per core, at most
+        ``$FLAPTUI_WORKERS``; 1: in this process).  The schedule does not
+        depend on it.
     progress, cancel
         ``progress(done, total, text)`` in estimated CPU milliseconds;
         ``cancel`` checked between the steps.
@@ -439,27 +392,27 @@ def design_schedule(
     model = polynomial_plant(session, max(low, 1.0), high, flaps=request.flaps)
     factor = request.factor
     done = [0]
+    with DesignPool(workers) as pool:
 
-    def gains_at(speed: float) -> ObserverGains:
-        check_cancel(cancel)
-        phases.report("designs", done[0], guess, f"design at {speed:g} m/s")
-        done[0] += 1
-        try:
-            return observer_gains(*model.matrices(speed), factor, speed, cancel)
-        except NumericalError as exc:
-            raise NumericalError(f"fe plant at {speed:g} m/s: synthesis failed: {exc}") from exc
+        def gains_along(at: Sequence[float]) -> Iterator[ObserverGains]:
+            calls = [(model, factor, float(u)) for u in at]
+            for g in pool.in_order(_design_gains, calls, cancel):
+                done[0] += 1  # past the guess (a refinement): the bar stays full
+                phases.report("designs", min(done[0], guess), guess, f"design at {g.speed:g} m/s")
+                yield g
 
-    if speeds is None:
-        gains = _default_speeds(session, critical, gains_at, notes)
-    else:
-        if len(speeds) < 2:
-            raise InputError(Problem("control.schedule.speeds", "give at least two speeds"))
-        gains = [gains_at(s) for s in speeds]
-    timings["designs"] = time.perf_counter() - clock
+        if speeds is None:
+            gains = _default_speeds(session, critical, gains_along, notes)
+        else:
+            if len(speeds) < 2:
+                raise InputError(Problem("control.schedule.speeds", "give at least two speeds"))
+            gains = list(gains_along(speeds))
+        timings["designs"] = time.perf_counter() - clock
 
-    clock = time.perf_counter()
-    schedule = ScheduledController(model, tuple(gains), factor, sched.filter_s)
-    schedule, checks = _refine(schedule, sched, gains_at, pointwise, phases, notes, cancel)
+        clock = time.perf_counter()
+        schedule = ScheduledController(model, tuple(gains), factor, sched.filter_s)
+        tasks = _Tasks(pool, phases, cancel)
+        schedule, checks = _refine(schedule, sched, gains_along, pointwise, tasks, notes)
     timings["checks"] = time.perf_counter() - clock
     timings["total"] = time.perf_counter() - started
     phases.finish(f"schedule of {len(schedule.gains)} designs")
@@ -500,33 +453,91 @@ def _achieved(model: PolynomialPlant, g: ObserverGains) -> float | None:
     return loop_index((A, B, C, D), observer_controller(A, B, C, D, g.F, g.H)).gamma
 
 
-def _refine(schedule, sched, gains_at, pointwise, phases, notes, cancel):
+def _design_gains(
+    model: PolynomialPlant, factor: float, speed: float, cancel: threading.Event | None
+) -> ObserverGains:
+    """The observer gains at ``speed`` (in a design process); `NumericalError` says where."""
+    try:
+        return observer_gains(*model.matrices(speed), factor, speed, cancel)
+    except NumericalError as exc:
+        raise NumericalError(f"fe plant at {speed:g} m/s: synthesis failed: {exc}") from exc
+
+
+def _task(what: str, subject: Any, arg: Any, pointwise: bool, cancel) -> Any:
+    """One piece of the refinement in a design process: ``"end"``, the achieved index of
+    design ``arg`` on model ``subject``; ``"check"``, schedule ``subject`` frozen at ``arg``."""
+    check_cancel(cancel)
+    if what == "end":
+        return _achieved(subject, arg)
+    return _frozen(subject, arg, pointwise)
+
+
+class _Tasks:
+    """The refinement's checks and end indices, many at once in the pool, with progress."""
+
+    def __init__(self, pool: DesignPool, phases: Phases, cancel: threading.Event | None):
+        self.pool, self.phases, self.cancel = pool, phases, cancel
+        self.count = 0
+        self.total = 1
+
+    def run(self, calls: list[tuple[Any, ...]]) -> list[Any]:
+        out = []
+        for call, result in zip(calls, self.pool.in_order(_task, calls, self.cancel), strict=True):
+            if call[0] == "check":
+                self.count += 1
+                at = min(self.count, self.total - 1)
+                self.phases.report("checks", at, self.total, f"frozen check at {call[2]:.4g} m/s")
+            out.append(result)
+        return out
+
+
+def _refine(schedule, sched, gains_along, pointwise, tasks: _Tasks, notes):
     """Check every interval at ``sched.checks`` speeds; split an interval whose check
     fails (`_passes`) at its middle, while designs remain (``max_designs``) and it is
-    wider than `MIN_INTERVAL`; the checks of the final intervals are returned."""
+    wider than `MIN_INTERVAL`; the checks of the final intervals are returned.
+
+    The first intervals' checks and their end designs' indices are computed
+    together, in parallel (`_Tasks`); a split's two halves together again."""
     gains = list(schedule.gains)
+    model, factor, filter_s = schedule.model, schedule.factor, schedule.filter_s
     ends: dict[float, float | None] = {}
+    found_in: dict[tuple[float, float], list[FrozenCheck]] = {}
+    tasks.total = max(1, (len(gains) - 1) * sched.checks)
+
+    def prepare(pairs: list[tuple[ObserverGains, ObserverGains]]) -> None:
+        """The checks of the intervals ``pairs`` and the indices of their ends."""
+        new_ends = sorted(
+            {g.speed: g for pair in pairs for g in pair if g.speed not in ends}.items()
+        )
+        calls: list[tuple[Any, ...]] = [("end", model, g, pointwise) for _, g in new_ends]
+        for lo, hi in pairs:
+            current = ScheduledController(model, (lo, hi), factor, filter_s)
+            calls += [
+                ("check", current, u, pointwise)
+                for u in _check_speeds(lo.speed, hi.speed, sched.checks)
+            ]
+        results = tasks.run(calls)
+        for (u, _), value in zip(new_ends, results, strict=False):
+            ends[u] = value
+        rest = iter(results[len(new_ends) :])
+        for lo, hi in pairs:
+            found_in[lo.speed, hi.speed] = [next(rest) for _ in range(sched.checks)]
+
+    prepare(list(itertools.pairwise(gains)))
     checks: list[FrozenCheck] = []
-    i = count = 0
-    total = max(1, (len(gains) - 1) * sched.checks)
+    noted: set[float] = set()
+    i = 0
     while i < len(gains) - 1:
         lo, hi = gains[i], gains[i + 1]
         for g in (lo, hi):
-            if g.speed not in ends:
-                ends[g.speed] = _achieved(schedule.model, g)
-                if ends[g.speed] is None:
-                    notes.append(
-                        f"{g.speed:g} m/s: the central controller does not stabilise its own "
-                        "plant (numerically): the checks beside it are judged on stability alone"
-                    )
+            if ends[g.speed] is None and g.speed not in noted:
+                noted.add(g.speed)
+                notes.append(
+                    f"{g.speed:g} m/s: the central controller does not stabilise its own "
+                    "plant (numerically): the checks beside it are judged on stability alone"
+                )
         pair = [ends[lo.speed], ends[hi.speed]]
-        current = ScheduledController(schedule.model, (lo, hi), schedule.factor, schedule.filter_s)
-        found = []
-        for u in _check_speeds(lo.speed, hi.speed, sched.checks):
-            check_cancel(cancel)
-            phases.report("checks", min(count, total - 1), total, f"frozen check at {u:.4g} m/s")
-            count += 1
-            found.append(_frozen(current, u, pointwise))
+        found = found_in[lo.speed, hi.speed]
         bad = next(
             (c for c in found if not _passes(c, lo.speed, hi.speed, pair, sched.refine_gamma)),
             None,
@@ -540,8 +551,10 @@ def _refine(schedule, sched, gains_at, pointwise, phases, notes, cancel):
                 stopped = f"the interval is already {hi.speed - lo.speed:g} m/s wide"
             else:
                 try:
-                    gains.insert(i + 1, gains_at(middle))
-                    total += sched.checks
+                    (mid,) = gains_along([middle])
+                    gains.insert(i + 1, mid)
+                    tasks.total += sched.checks
+                    prepare([(lo, mid), (mid, hi)])
                     continue  # check the two halves
                 except NumericalError as exc:
                     stopped = f"there is no design at {middle:g} m/s ({exc})"
@@ -553,7 +566,7 @@ def _refine(schedule, sched, gains_at, pointwise, phases, notes, cancel):
             )
         checks.extend(found)
         i += 1
-    refined = ScheduledController(schedule.model, tuple(gains), schedule.factor, schedule.filter_s)
+    refined = ScheduledController(model, tuple(gains), factor, filter_s)
     return refined, checks
 
 

@@ -367,6 +367,7 @@ def run_envelope(
     schedule: ScheduledController | None = None,
     resolution: float = RESOLUTION,
     full_grid: bool = False,
+    workers: int | None = None,
     progress: Progress | None = None,
     cancel: threading.Event | None = None,
 ) -> EnvelopeResult:
@@ -397,6 +398,9 @@ def run_envelope(
         every grid speed is assessed (a note says so).
     full_grid
         Assess every grid speed and nothing between (the limit on the grid).
+    workers
+        Processes designing the schedule (`design_schedule`); default one
+        per core.
     progress, cancel
         ``progress(done, total, text)`` in estimated CPU milliseconds (the
         schedule, then each speed); ``cancel`` checked between the criteria.
@@ -445,6 +449,7 @@ def run_envelope(
             flaps=flaps,
             coverage=coverage,
             gamma_factor=gamma_factor,
+            workers=workers,
             progress=phases.part("schedule", "schedule: "),
             cancel=cancel,
         )

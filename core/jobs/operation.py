@@ -22,7 +22,7 @@ import threading
 from dataclasses import dataclass
 from typing import Any
 
-from core.jobs.control import DesignChoices, flap_arguments, resolution_option
+from core.jobs.control import DesignChoices, flap_arguments, resolution_option, workers_option
 from core.jobs.request import option
 from core.progress import Progress
 from core.session import Session, Spec
@@ -42,6 +42,7 @@ class ScheduleRequest(DesignChoices):
     pointwise: bool | None = option(
         spec=Spec(kind="bool"), doc="compare with the design at each check speed (default on)"
     )
+    workers: int | None = workers_option()
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -69,6 +70,7 @@ class EnvelopeRequest(DesignChoices):
         spec=Spec(kind="bool"),
         doc="assess every speed of the grid and nothing between (no search)",
     )
+    workers: int | None = workers_option()
 
 
 def schedule(
@@ -87,6 +89,7 @@ def schedule(
         s,
         design=resolved.options["design"],
         pointwise=True if pointwise is None else bool(pointwise),
+        workers=resolved.options["workers"],
         progress=progress,
         cancel=cancel,
         **schedule_arguments(s, request),
@@ -123,6 +126,7 @@ def envelope(
         design=o["design"],
         resolution=o["resolution"] or RESOLUTION,
         full_grid=bool(o["full_grid"]),
+        workers=o["workers"],
         progress=progress,
         cancel=cancel,
         **schedule_arguments(s, request),

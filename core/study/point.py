@@ -257,6 +257,9 @@ def _envelope(
 ) -> None:
     from core.envelope import run_envelope
 
-    result = run_envelope(session, gamma_factor=resolved["gamma_factor"], cancel=cancel).to_dict()
+    # one process: the study's points already run side by side on its workers
+    result = run_envelope(
+        session, gamma_factor=resolved["gamma_factor"], workers=1, cancel=cancel
+    ).to_dict()
     for key in ("speed_limit", "limited_by", "limited_by_text", "open_loop_limit"):
         record[key] = result.get(key)

@@ -20,6 +20,7 @@ from core.control import design as design_module
 from core.control import design_request
 from core.control.design import design_at
 from core.control.pool import DesignPool
+from core.control.schedule import design_schedule
 from core.control.sweep import robust_sweep
 from core.errors import Cancelled, NumericalError
 from core.session import load_session
@@ -151,3 +152,36 @@ def test_in_order_with_one_worker_runs_each_call_when_the_last_is_taken():
     with DesignPool(1) as pool:
         for i in pool.in_order(record, [(0,), (1,), (2,)]):
             assert started == list(range(i + 1))  # nothing ran ahead of the consumer
+
+
+# --------------------------------------------------------------------------
+# The schedule: its designs and frozen checks in the pool
+# --------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("given", [None, [60.0, 68.0, 76.0]])
+def test_a_schedule_does_not_depend_on_the_workers(given):
+    # refine_gamma 1.0 makes some checks fail, so that the refinement splits intervals
+    session = load_session(
+        "great-belt", ["analysis.aero_modes=4", "control.schedule.refine_gamma=1.0"]
+    )[0]
+    lines: dict[int, list[str]] = {1: [], 2: []}
+    made = {
+        w: design_schedule(
+            session,
+            flaps=3,
+            speeds=given,
+            pointwise=True,
+            workers=w,
+            progress=lambda done, total, text, w=w: lines[w].append(text),
+        )
+        for w in (1, 2)
+    }
+    one, two = (made[w].to_dict() for w in (1, 2))
+    one.pop("timings"), two.pop("timings")
+    assert one == two and lines[1] == lines[2]
+    for a, b in zip(made[1].gains, made[2].gains, strict=True):
+        np.testing.assert_array_equal(a.F, b.F)
+        np.testing.assert_array_equal(a.H, b.H)
+    assert len(made[1].checks) >= 2 * session.control.schedule.checks
+    assert multiprocessing.active_children() == []

@@ -138,13 +138,15 @@ def test_the_default_design_speeds_start_below_flutter_and_end_at_max_gamma():
     critical = OpenLoopCritical("fe", 70.0, 80.0, [], 100.0, 1.0)
     asked = []
 
-    def gains_at(speed):
-        asked.append(speed)
-        gamma_min = 1.0 + max(0.0, speed - 60.0)  # passes max_gamma 10 above 69 m/s
-        return ObserverGains(speed, np.zeros((1, 1)), np.zeros((1, 1)), 1.1 * gamma_min, gamma_min)
+    def gains_along(speeds):
+        for speed in speeds:  # designed one by one, as the caller takes them
+            asked.append(speed)
+            gamma_min = 1.0 + max(0.0, speed - 60.0)  # passes max_gamma 10 above 69 m/s
+            zero = np.zeros((1, 1))
+            yield ObserverGains(speed, zero, zero, 1.1 * gamma_min, gamma_min)
 
     notes: list[str] = []
-    found = _default_speeds(session, critical, gains_at, notes)
+    found = _default_speeds(session, critical, gains_along, notes)
     assert asked[0] == 50.0  # 5 floor(0.75 * 70 / 5)
     assert [g.speed for g in found] == [50.0, 55.0, 60.0, 65.0]
     assert "passes control.schedule.max_gamma" in notes[-1]
