@@ -28,6 +28,7 @@ import math
 import numbers
 import threading
 import warnings
+from dataclasses import dataclass
 
 import control as ct
 import numpy as np
@@ -118,10 +119,11 @@ def _solve_care(
 ) -> np.ndarray:
     """Solve ``a^T X + X a - X b r^-1 b^T X + q = 0`` and check the answer.
 
-    SLICOT SB02MD (ordered real Schur form of the 2n x 2n Hamiltonian) is
-    tried first: it is 3-7 times faster than scipy's extended-pencil QZ at
-    n = 100-400.  scipy's balanced solver is the fallback when SB02MD fails
-    or its answer does not pass the checks.  ``a_plant``/``b_plant`` are only
+    SLICOT SB02MD (ordered real Schur form of the 2n x 2n Hamiltonian, on
+    the balanced equation: `_care_sb02md`) is tried first: 4 times faster
+    than scipy's extended-pencil QZ at n = 144 (36 against 157 ms).  scipy's
+    balanced solver is the fallback when SB02MD fails or its answer does not
+    pass the checks.  ``a_plant``/``b_plant`` are only
     used to explain a failure (a PBH test on the plant's ``(A, B)`` or
     ``(A^T, C^T)``).
     """
@@ -147,14 +149,42 @@ def _solve_care(
     return 0.5 * (X + X.T)
 
 
-def _care_sb02md(a: np.ndarray, G: np.ndarray, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """SLICOT SB02MD; returns X and the closed-loop eigenvalues of ``a - G X``."""
+def _symplectic_scaling(a: np.ndarray, G: np.ndarray, q: np.ndarray) -> np.ndarray:
+    """Powers of 2 ``d`` for which ``diag(d, 1/d)`` balances the Hamiltonian of the equation.
+
+    The recipe of scipy's ``solve_continuous_are`` (Benner 1997): balance
+    ``|[[a, G], [q, a^T]]|`` without its diagonal, then keep the symplectic
+    part of the scaling.  Powers of 2 scale exactly in floating point.
+    """
     n = a.shape[0]
+    M = np.abs(np.block([[a, G], [q, a.T]]))
+    np.fill_diagonal(M, 0.0)
+    _, (scale, _) = sla.matrix_balance(M, permute=False, separate=True)
+    return 2.0 ** np.round((np.log2(scale[n:]) - np.log2(scale[:n])) / 2)
+
+
+def _care_sb02md(a: np.ndarray, G: np.ndarray, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """SLICOT SB02MD on the balanced equation; returns X and the closed-loop
+    eigenvalues of ``a - G X``.
+
+    The bridge plants' ``X`` (about 1e-8) and ``Z`` (about 1e10) are so far
+    apart that SB02MD's answer on the raw equation failed the residual check
+    on every bridge plant measured (relative residual 2e-4), so each equation
+    was solved a second time by scipy.  On the equation in the coordinates
+    ``x = d * x_s`` (``a_s = D a D^-1``, ``G_s = D G D``, ``q_s = D^-1 q
+    D^-1``, ``X = D X_s D``, ``D = diag(d)``, `_symplectic_scaling`) it passes
+    on all 66 equations of ``benchmarks/design_profile.py``, and its X is
+    closer to the Newton-refined solution than scipy's (8e-9 against 4e-6
+    relative).  The closed-loop eigenvalues are those of a similar matrix.
+    """
+    n = a.shape[0]
+    d = _symplectic_scaling(a, G, q)
+    a_s, G_s, q_s = d[:, None] * a / d, d[:, None] * G * d, q / d[:, None] / d
     with warnings.catch_warnings():
         # Its warnings (ill-conditioning) are judged by our own checks instead.
         warnings.simplefilter("ignore")
-        X, _rcond, w, _S, _U, _A = sb02md(n, a.copy(), G.copy(), q.copy(), "C", scal="G")
-    return X, np.asarray(w[:n])
+        X, _rcond, w, _S, _U, _A = sb02md(n, a_s, G_s, q_s, "C", scal="G")
+    return d[:, None] * X * d, np.asarray(w[:n])
 
 
 def _care_problem(
@@ -336,6 +366,35 @@ def ncfsyn(
         Riccati failure (plant not stabilisable/detectable), or an optimal
         controller with impulsive (improper) modes.
     """
+    found = ncf_synthesis(plant, factor, rank_tol=rank_tol, cancel=cancel)
+    return found.controller, found.gamma, found.gamma_min
+
+
+@dataclass(frozen=True)
+class Synthesis:
+    """`ncfsyn`'s controller and levels, with the Riccati solutions it came from.
+
+    ``central``: the controller is the central one with the plant's n states
+    (``factor > 1`` and nothing deflated), whose achieved index
+    `core.control.central.central_index` computes from ``X`` and ``Z``.
+    """
+
+    controller: ct.StateSpace
+    gamma: float
+    gamma_min: float
+    X: np.ndarray
+    Z: np.ndarray
+    central: bool
+
+
+def ncf_synthesis(
+    plant: SystemLike,
+    factor: float = 1.1,
+    *,
+    rank_tol: float = DEFAULT_RANK_TOL,
+    cancel: threading.Event | None = None,
+) -> Synthesis:
+    """`ncfsyn` (same arguments and errors), returning a `Synthesis`."""
     if isinstance(factor, bool) or not isinstance(factor, numbers.Real):
         raise InputError(Problem("factor", f"must be a number >= 1, got {factor!r}"))
     if not (math.isfinite(factor) and factor >= 1.0):
@@ -359,7 +418,8 @@ def ncfsyn(
         outputs=inputs,
         states=[f"xk{i + 1}" for i in range(Ar.shape[0])],
     )
-    return controller, gamma, g_min
+    central = factor > 1.0 and Ar.shape[0] == A.shape[0]
+    return Synthesis(controller, gamma, g_min, X, Z, central)
 
 
 def _signal_names(plant: SystemLike, m: int, p: int) -> tuple[list[str], list[str]]:

@@ -11,15 +11,18 @@ of the state count (`DESIGN_EXPONENT`):
 step (CPU s)                            144     96     48
 =====================================  =====  =====  =====
 ``"section"`` design at one speed      0.006
-``"diagonal"`` design at one speed     1.19   0.59   0.27
-``"fe"`` design at one speed           1.60   0.64   0.19
+``"diagonal"`` design at one speed     0.45   0.34   0.13
+``"fe"`` design at one speed           0.29   0.12   0.037
 open-loop sweep, bridge, 0..80 m/s     1.03   0.53   0.26
 open-loop sweep, section, 0..80 m/s    0.11
 =====================================  =====  =====  =====
 
-A bridge design's cost grows a little with the flap count (the inputs and
-outputs of the plant): 1.38, 1.52, 1.57, 1.60, 1.80 and 1.89 s for 5, 7, 9,
-11, 15 and 19 flaps (`FLAP_COST`, per flap, about the 11 flaps of the table).
+The design costs are those after issue 18 (the balanced Riccati solver and
+the central controller's index on n states: an ``"fe"`` design was 1.60 s
+at 144 states before).  A bridge design's cost grows a little with the flap
+count (the inputs and outputs of the plant; measured before issue 18: 1.38,
+1.52, 1.57, 1.60, 1.80 and 1.89 s for 5, 7, 9, 11, 15 and 19 flaps;
+`FLAP_COST`, per flap, about the 11 flaps of the table).
 Only the ratios matter: a machine twice as fast makes every phase twice as
 short.
 """
@@ -31,10 +34,10 @@ from core.session import Session
 from core.stability import sweep_cost
 
 #: CPU cost (s) of one design at the reference size (144 plant states).
-DESIGN_COST = {"section": 0.006, "diagonal": 1.2, "fe": 1.6}
+DESIGN_COST = {"section": 0.006, "diagonal": 0.45, "fe": 0.29}
 
 #: How a bridge design's cost grows with the state count (fitted on the table).
-DESIGN_EXPONENT = {"diagonal": 1.5, "fe": 2.0}
+DESIGN_EXPONENT = {"diagonal": 1.2, "fe": 2.0}
 
 #: A bridge design's cost per flapped element, relative to the 11-flap cost
 #: of the table (fitted: 1.2 s + 0.036 s per flap).

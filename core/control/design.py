@@ -50,13 +50,14 @@ import numpy as np
 import scipy.linalg as sla
 from numpy.typing import NDArray
 
+from core.control.central import central_index
 from core.control.controller_file import (
     EXPORT_KINDS,
     EXPORT_SUFFIXES,
     controller_arrays,
     export_name,
 )
-from core.control.coprime import gamma_min, ncfsyn
+from core.control.coprime import Synthesis, gamma_min, ncf_synthesis
 from core.control.reduction import ReductionReport, balanced_truncation
 from core.control.request import DesignRequest, design_request
 from core.control.robustness import robustness_index
@@ -291,12 +292,10 @@ def reduction_summary(report: ReductionReport | None) -> dict[str, Any] | None:
     }
 
 
-def _synthesise(
-    plant: Plant, factor: float, cancel: threading.Event | None = None
-) -> tuple[ct.StateSpace, float, float]:
+def _synthesise(plant: Plant, factor: float, cancel: threading.Event | None = None) -> Synthesis:
     """``ncfsyn`` on a plant, with the speed in the error message."""
     try:
-        return ncfsyn(plant.to_statespace(), factor, cancel=cancel)
+        return ncf_synthesis(plant.to_statespace(), factor, cancel=cancel)
     except NumericalError as exc:
         raise NumericalError(
             f"{plant.model} plant at {plant.speed:g} m/s: synthesis failed: {exc}"
@@ -311,6 +310,19 @@ def plant_index(
     ``None`` when the loop is unstable or ill-posed (never inf).
     """
     return _finite(robustness_index(plant.to_statespace(), controller, cancel=cancel))
+
+
+def _achieved_index(plant, synthesis_plant, synthesis, request, controller, cancel):
+    """The full controller's index on ``plant``: on n states (`core.control.central`, the
+    same to about 1e-11, 6 times faster) for the central controller on the plant it was
+    synthesised on (``"fe"``, ``"section"``), else by `plant_index`."""
+    if synthesis is None or not synthesis.central or plant is not synthesis_plant:
+        return plant_index(plant, controller, cancel)
+    if request.design not in ("fe", "section"):
+        return plant_index(plant, controller, cancel)
+    A, B, C, D = plant.A, plant.B, plant.C, plant.D
+    gamma = central_index(A, B, C, D, synthesis.X, synthesis.Z, synthesis.gamma, cancel)
+    return _finite(gamma)
 
 
 def open_loop_index(plant: Plant, cancel: threading.Event | None = None) -> float | None:
@@ -454,12 +466,14 @@ def design_at(
     clock = time.perf_counter()
     gamma_design: float | None
     synth_gmin: float | None
+    synthesis: Synthesis | None = None
     if request.controller is None:
-        raw, gamma_design, synth_gmin = _synthesise(synthesis_plant, request.factor, cancel)
+        synthesis = _synthesise(synthesis_plant, request.factor, cancel)
+        gamma_design, synth_gmin = synthesis.gamma, synthesis.gamma_min
         timings["synthesis"] = time.perf_counter() - clock
         check_cancel(cancel)
         clock = time.perf_counter()
-        made = _controllers(raw, plant, request, notes)
+        made = _controllers(synthesis.controller, plant, request, notes)
         timings["reduction"] = time.perf_counter() - clock
     else:
         made, gamma_design, synth_gmin = _given(plant, request, notes), None, None
@@ -471,7 +485,7 @@ def design_at(
     if not indices:
         notes.append(f"{speed:g} m/s: robustness indices not computed")
     else:
-        gamma = plant_index(plant, made.full, cancel)
+        gamma = _achieved_index(plant, synthesis_plant, synthesis, request, made.full, cancel)
         if gamma is None:
             notes.append(
                 f"{speed:g} m/s: the controller does not stabilise the {plant.model} plant"

@@ -70,10 +70,12 @@ MIN_INTERVAL = 0.25
 #: Measured CPU cost (s) of the steps at 144 plant states (2400 m bridge, 11
 #: flaps, one BLAS thread), scaled with the square of the state count: one
 #: design speed's Riccati pair, one frozen check (model, gains, two spectra,
-#: one index), the open-loop sweep.
-GAINS_COST = 0.75
-CHECK_COST = 0.25
-OPEN_LOOP_COST = 2.5
+#: one index), the open-loop sweep.  Since issue 18 (the balanced Riccati solver) a
+#: design speed costs 0.094 s (0.45 s before): 8 designs 0.75 s, 21 checks and 8
+#: end indices 4.1-4.6 s, the open loop 1.1 s.
+GAINS_COST = 0.1
+CHECK_COST = 0.2
+OPEN_LOOP_COST = 1.2
 
 
 @dataclass(frozen=True)

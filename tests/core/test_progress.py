@@ -128,10 +128,10 @@ def test_the_bar_is_not_full_before_the_last_phase():
     """Seen: robust full during the open loop; stability full before the p-k checks."""
     record = Recorder()
     run_job(
-        "robust", session(*SMALL), RobustRequest(design="fe", speeds="60:70:10"), progress=record
+        "robust", session(*SMALL), RobustRequest(design="fe", speeds="50:80:2"), progress=record
     )
     record.assert_honest()
-    assert record.fraction("open loop") < 0.6  # the designs are the larger part
+    assert record.fraction("open loop") < 0.6  # 16 designs are the larger part
     record = Recorder()
     run_job("stability", session(), StabilityRequest(speeds="0:100:5"), progress=record)
     record.assert_honest()
@@ -201,7 +201,7 @@ def cancel_latency(job, s, request, *, after=0.3, from_call=0) -> float:
         ("robust", SMALL, RobustRequest(design="diagonal", speeds="30:80:1")),
         ("layout", SMALL, LayoutRequest(counts="3,5,7", speeds="40:80:2")),
         ("simulation", SMALL, SimulationRequest(speeds="40,45,50,55,60,65,70", duration=600.0)),
-        ("controller", ("analysis.aero_modes=8",), ControllerRequest(design="fe")),
+        ("controller", ("analysis.aero_modes=16",), ControllerRequest(design="fe")),
     ],
     ids=lambda v: v if isinstance(v, str) else None,
 )
