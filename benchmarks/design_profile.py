@@ -5,8 +5,10 @@ Run: ``python benchmarks/design_profile.py [--counts 5,11,19] [--speeds 52:72:2]
 
 The 2400 m example's ``"fe"`` design (``ncfsyn`` on the bridge plant, then the
 achieved index of its central controller), timed as medians of ``--repeats``
-calls with one BLAS thread, and changed nowhere in ``core``: every candidate
-is written here.  Printed:
+calls with one BLAS thread.  Written by a helper to find what was free to
+take; the two exact wins it found (the balanced SB02MD and the n-state
+index) are in ``core`` since, and "before" is the code before them, kept
+here.  Printed:
 
 1. the split of one design (11 flaps, 62 m/s) into the two Riccati solves
    (SB02MD, rejected by the residual check, then the scipy fallback), the
@@ -20,7 +22,7 @@ is written here.  Printed:
       diagonal similarity, scipy's recipe), SLICOT SB02OD, scipy's
       ``solve_continuous_are`` balanced or not, and an ordered real Schur form
       of the balanced Hamiltonian; changes of X, Z and ``gamma_min`` against
-      today's solution, and each solution's distance to the Newton-refined
+      the solution before issue 18, and each solution's distance to the Newton-refined
       one (two Newton-Kleinman steps: the independent truth);
    b. the checks with SB02MD's closed-loop spectrum or their own ``eig``;
    c. AB13DD's ``tol`` and equilibration on the ``n + n_K`` closed loop, and the
@@ -28,9 +30,10 @@ is written here.  Printed:
       (`central_loop`: the same norm, because ``[N~ M~]`` is co-inner);
    d. Newton-Kleinman warm-started from the previous speed's solution;
 
-3. the proposal (balanced SB02MD and the n-state index) against today's
-   design: time per design, ratio, and the largest relative change of
-   ``gamma_min``, ``gamma_design``, X, Z and the achieved index.
+3. the design before issue 18 (raw SB02MD then scipy, the index on 2n
+   states; written here) against the library's now (balanced SB02MD,
+   `core.control.central.central_index`): time per design, ratio, and the
+   largest relative change of ``gamma_min``, ``gamma_design`` and the index.
 
 No timing is asserted.
 """
@@ -55,6 +58,7 @@ from slycot import ab13dd, sb02md, sb02od
 
 from core.control import coprime as cp
 from core.control import robustness as rb
+from core.control.central import central_index
 from core.control.design import design_at
 from core.control.request import design_request
 from core.plant import build_plant
@@ -159,11 +163,11 @@ def newton(a, G, q, X0, steps=30, tol=1e-13) -> tuple[np.ndarray | None, int]:
 
 
 SOLVERS: dict[str, Callable[..., np.ndarray]] = {
-    "SB02MD scal=G (today's first try)": lambda a, G, q, b, r: sb02md_solve(a, G, q, "G", False)[
-        0
-    ],
+    "SB02MD scal=G raw (first try before)": lambda a, G, q, b, r: sb02md_solve(
+        a, G, q, "G", False
+    )[0],
     "SB02MD scal=N": lambda a, G, q, b, r: sb02md_solve(a, G, q, "N", False)[0],
-    "scipy CARE balanced (today's answer)": lambda a, G, q, b, r: sla.solve_continuous_are(
+    "scipy CARE balanced (answer before)": lambda a, G, q, b, r: sla.solve_continuous_are(
         a, b, q, r
     ),
     "scipy CARE unbalanced": lambda a, G, q, b, r: sla.solve_continuous_are(
@@ -174,6 +178,33 @@ SOLVERS: dict[str, Callable[..., np.ndarray]] = {
     "SB02MD balanced, scal=N": lambda a, G, q, b, r: sb02md_solve(a, G, q, "N")[0],
     "SB02MD balanced, scal=G (proposed)": lambda a, G, q, b, r: sb02md_solve(a, G, q, "G")[0],
 }
+
+
+def before_riccati(A, B, C, D) -> tuple[np.ndarray, np.ndarray]:
+    """`ncf_riccati` before issue 18: SB02MD on the raw equation, scipy when its answer
+    fails the checks (on every bridge plant measured)."""
+    out = []
+    for a, G, q, b, r in equations(A, B, C, D).values():
+        X, closed = sb02md_solve(a, G, q, "G", False)
+        if cp._care_problem(a, G, q, X, closed):
+            X = sla.solve_continuous_are(a, b, q, r)
+        out.append(0.5 * (X + X.T))
+    return out[0], out[1]
+
+
+def before_design(P: Abcd, factor: float) -> tuple[float, float, float]:
+    """Synthesis and achieved index before issue 18: ``(gamma_min, gamma, index)``."""
+    X, Z = before_riccati(*P)
+    g_min = cp._gamma_min_xz(X, Z)
+    K = controller_of(*P, X, Z, factor * g_min)
+    return g_min, factor * g_min, rb.robustness_index(P, K)
+
+
+def after_design(P: Abcd, factor: float) -> tuple[float, float, float]:
+    """The library's design since issue 18 (`ncf_synthesis`, `central_index`)."""
+    found = cp.ncf_synthesis(P, factor)
+    index = central_index(*P, found.X, found.Z, found.gamma)
+    return found.gamma_min, found.gamma, index
 
 
 def proposed_riccati(A, B, C, D) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -252,7 +283,7 @@ def controller_of(A, B, C, D, X, Z, gamma) -> Abcd:
 
 
 def split(P: Abcd, factor: float, session) -> float:
-    """Section 1; returns today's time of synthesis + index (s)."""
+    """Section 1; returns the library's time of synthesis + 2n index (s)."""
     A, B, C, D = P
     req = design_request(session, design="fe", gamma_factor=factor)
     design_at(session, req, 62.0)
@@ -268,11 +299,11 @@ def split(P: Abcd, factor: float, session) -> float:
         why = cp._care_problem(a, G, q, X, w)
         rows.append((f"{name}: SB02MD (rejected: {why or 'passed'})", t))
         t, X = median_time(lambda a=a, b=b, q=q, r=r: sla.solve_continuous_are(a, b, q, r))
-        rows.append((f"{name}: scipy solve_continuous_are (the answer used)", t))
+        rows.append((f"{name}: scipy solve_continuous_are (the answer used before issue 18)", t))
         t, _ = median_time(lambda a=a, G=G, q=q, X=X: cp._care_problem(a, G, q, X, None))
         rows.append((f"{name}: checks with their own eig(a - G X)", t))
     t_ric, (X, Z) = median_time(lambda: cp.ncf_riccati(A, B, C, D))
-    rows.append(("ncf_riccati total", t_ric))
+    rows.append(("ncf_riccati total (balanced SB02MD since issue 18)", t_ric))
     t, g_min = median_time(lambda: cp._gamma_min_xz(X, Z))
     rows.append(("gamma_min (two eigh)", t))
     gamma = factor * g_min
@@ -297,7 +328,9 @@ def split(P: Abcd, factor: float, session) -> float:
     rows.append(("its eigenvalues (stability)", median_time(lambda: rb._is_stable(cl[0]))[0]))
     rows.append(("AB13DD tol 1e-10 equil S", median_time(lambda: rb.hinf_norm(cl))[0]))
     t_idx, _ = median_time(lambda: rb.robustness_index(P, K))
-    rows.append(("robustness_index total", t_idx))
+    rows.append(("robustness_index total (2n states)", t_idx))
+    t_cen, _ = median_time(lambda: central_index(A, B, C, D, X, Z, gamma))
+    rows.append(("central_index (n states, since issue 18)", t_cen))
     t_eig, _ = median_time(lambda: np.linalg.eig(A))
     rows.append(("floor: one dense eig of A (144)", t_eig))
     for name, t in rows:
@@ -309,10 +342,11 @@ def solver_table(plants: dict, P11: Abcd) -> None:
     """Section 2a-2b."""
     print("\n2a. CARE solvers: ms for X+Z at 11/62; over all plants: checks passed, largest")
     print(
-        "    relative change of X, Z, gamma_min vs today, and distance of X, Z to Newton-refined"
+        "    relative change of X, Z, gamma_min vs before issue 18, and distance of X, Z to "
+        "Newton-refined"
     )
     eq11 = equations(*P11)
-    today = {k: cp.ncf_riccati(*P) for k, P in plants.items()}
+    before = {k: before_riccati(*P) for k, P in plants.items()}
     truth = {}
     for key, P in plants.items():
         sol = {}
@@ -334,8 +368,8 @@ def solver_table(plants: dict, P11: Abcd) -> None:
                     passed += not cp._care_problem(a, G, q, X, None)
                     XZ.append(0.5 * (X + X.T))
                     dt = max(dt, rel(XZ[-1], truth[key][name]))
-                dx = max(dx, rel(XZ[0], today[key][0]), rel(XZ[1], today[key][1]))
-                dg = max(dg, rel(cp._gamma_min_xz(*XZ), cp._gamma_min_xz(*today[key])))
+                dx = max(dx, rel(XZ[0], before[key][0]), rel(XZ[1], before[key][1]))
+                dg = max(dg, rel(cp._gamma_min_xz(*XZ), cp._gamma_min_xz(*before[key])))
             except Exception:  # slycot/scipy raise their own classes: a failure, not passed
                 raised += 1
         print(
@@ -354,7 +388,9 @@ def solver_table(plants: dict, P11: Abcd) -> None:
 
 def index_table(plants: dict, P11: Abcd, factor: float) -> None:
     """Section 2c."""
-    print("\n2c. achieved index: ms at 11/62, largest relative change over all plants vs today")
+    print(
+        "\n2c. achieved index: ms at 11/62, largest relative change over all plants vs the 2n norm"
+    )
     loops = {}
     for key, P in plants.items():
         X, Z = cp.ncf_riccati(*P)
@@ -413,40 +449,22 @@ def warm_table(session_of, speeds: list[float]) -> None:
 
 def proposal(plants: dict, factor: float) -> None:
     """Section 3."""
-    print("\n3. proposal (balanced SB02MD + n-state index) vs today, synthesis + index per design")
-    t_old, t_new, worst = (
-        [],
-        [],
-        dict.fromkeys(("gmin", "gdesign", "X", "Z", "index", "2n index"), 0.0),
-    )
+    print("\n3. before issue 18 against the library now, synthesis + index per design")
+    t_old, t_new = [], []
+    worst = dict.fromkeys(("gmin", "gdesign", "index"), 0.0)
     for P in plants.values():
-        t0, (K, g_design, g_min) = median_time(lambda P=P: cp.ncfsyn(P, factor), 1)
-        K = tuple(np.asarray(M) for M in (K.A, K.B, K.C, K.D))
-        t1, index = median_time(lambda P=P, K=K: rb.robustness_index(P, K), 1)
-        X0, Z0 = cp.ncf_riccati(*P)
-        clock = time.perf_counter()
-        X, Z, spec = proposed_riccati(*P)
-        gmin_new = cp._gamma_min_xz(X, Z)
-        K_new = controller_of(*P, X, Z, factor * gmin_new)
-        new_index = proposed_index(*P, X, Z, factor * gmin_new, spec)
-        t_new.append(time.perf_counter() - clock)
-        t_old.append(t0 + t1)
-        for k, v in (
-            ("gmin", rel(gmin_new, g_min)),
-            ("gdesign", rel(factor * gmin_new, g_design)),
-            ("X", rel(X, X0)),
-            ("Z", rel(Z, Z0)),
-            ("index", rel(new_index, index)),
-            ("2n index", rel(rb.robustness_index(P, K_new), index)),
-        ):
-            worst[k] = max(worst[k], v)
+        t0, before = median_time(lambda P=P: before_design(P, factor), 1)
+        t1, after = median_time(lambda P=P: after_design(P, factor), 1)
+        t_old.append(t0)
+        t_new.append(t1)
+        for key, old, new in zip(worst, before, after, strict=True):
+            worst[key] = max(worst[key], rel(new, old))
     old, new = float(np.median(t_old)), float(np.median(t_new))
     print(
-        f"   today {old:.3f} s, proposal {new:.3f} s per design: {old / new:.1f}x, "
+        f"   before {old:.3f} s, now {new:.3f} s per design: {old / new:.1f}x, "
         f"saves {1 - new / old:.0%}"
     )
     print("   largest relative change: " + ", ".join(f"{k} {v:.1e}" for k, v in worst.items()))
-    print("   (2n index: today's AB13DD on the loop with the proposal's controller)")
 
 
 def plant_abcd(session, speed: float) -> Abcd:
