@@ -46,6 +46,7 @@ from flaptui.cli_options import (
     PlotOpt,
     SessionArg,
     SetOpt,
+    WorkersOpt,
     speeds_option,
 )
 
@@ -61,6 +62,7 @@ def margins(
     speeds: Annotated[str | None, speeds_option("control.speeds")] = None,
     controller: ControllerOpt = None,
     feedback: FeedbackOpt = None,
+    workers: WorkersOpt = None,
     json_out: JsonOpt = False,
     plot: PlotOpt = True,
     figure: FigureOpt = None,
@@ -81,6 +83,7 @@ def margins(
     request = MarginsRequest(
         design=design,
         speeds=speeds,
+        workers=workers,
         **design_choices(flaps, coverage, gamma_factor, order),
         **evaluated(MarginsRequest, controller, feedback),
     )

@@ -36,6 +36,7 @@ from core.control.costs import design_cost, size_scale
 from core.control.design import DesignedController, design_at
 from core.control.faults import FaultResult, check_case_count, fault_cases
 from core.control.margins import LoopMargins, loop_margins
+from core.control.pool import DesignPool
 from core.control.request import design_request, resolve_speeds
 from core.control.systems import SystemLike
 from core.errors import NumericalError
@@ -202,6 +203,45 @@ def pade_note(session: Session, speed: float, omega: float | None) -> str | None
     )
 
 
+@dataclass(frozen=True)
+class _AtSpeed:
+    """One speed of `run_margins`, as a design process sends it back: the implemented
+    controller's index (``None``: no stable loop), the flaps, the margins and the notes."""
+
+    gamma: float | None
+    flaps: int | None
+    found: LoopMargins | None
+    design_notes: tuple[str, ...]
+    notes: tuple[str, ...]
+    design_s: float
+    margins_s: float
+
+
+def _at_speed(session: Session, request, speed: float, cancel) -> _AtSpeed:
+    """The design at ``speed`` and the margins of its loop (in a design process)."""
+    notes: list[str] = []
+    clock = time.perf_counter()
+    designed = _design(session, request, speed, notes, cancel)
+    design_s = time.perf_counter() - clock
+    if designed is None or designed.active_gamma is None:
+        if designed is not None:
+            notes.append(f"{speed:g} m/s: the loop is not stabilised: no margins")
+        return _AtSpeed(None, None, None, (), tuple(notes), design_s, 0.0)
+    given = designed.notes if request.controller is not None else ()
+    check_cancel(cancel)
+    clock = time.perf_counter()
+    found = _margins(session, request, designed)
+    margins_s = time.perf_counter() - clock
+    note = pade_note(session, speed, found.delay.omega)
+    if note is not None:
+        notes.append(note)
+    notes.extend(f"{speed:g} m/s: {note}" for note in (*found.delay.notes, *found.disk.notes))
+    flaps = _flap_count(designed)
+    return _AtSpeed(
+        designed.active_gamma, flaps, found, tuple(given), tuple(notes), design_s, margins_s
+    )
+
+
 def _margins(session: Session, request, designed: DesignedController) -> LoopMargins:
     """The margins of a stabilised design (`exact_delay_margins`)."""
     plant = designed.plant
@@ -221,6 +261,7 @@ def run_margins(
     gamma_factor: float | None = None,
     order: int | None = None,
     controller: GivenController | None = None,
+    workers: int | None = None,
     progress: Progress | None = None,
     cancel: threading.Event | None = None,
 ) -> MarginsResult:
@@ -237,9 +278,14 @@ def run_margins(
     controller
         A controller from a file (`core.control.controller_file`) assessed
         instead of the design at every speed.
+    workers
+        Processes designing and assessing the speeds in parallel
+        (`core.control.pool.DesignPool`; default one per core, at most
+        ``$FLAPTUI_WORKERS``; 1: in this process).  The result does not
+        depend on it.
     progress
-        ``progress(done, total, text)`` after each design and each margin
-        (estimated CPU milliseconds).
+        ``progress(done, total, text)`` after each speed (estimated CPU
+        milliseconds).
     cancel
         Checked inside every design and between the steps.
 
@@ -275,32 +321,22 @@ def run_margins(
     margins: list[LoopMargins | None] = []
     flap_count = 1 if request.design == "section" else request.flaps.count
     design_s = margins_s = 0.0
-    for i, speed in enumerate(values):
-        check_cancel(cancel)
-        phases.report(f"speed {i}", 0, 1, f"{request.title} at {speed:g} m/s")
-        clock = time.perf_counter()
-        designed = _design(session, request, speed, notes, cancel)
-        design_s += time.perf_counter() - clock
-        if designed is None or designed.active_gamma is None:
-            gammas.append(None)
-            margins.append(None)
-            if designed is not None:
-                notes.append(f"{speed:g} m/s: the loop is not stabilised: no margins")
-            continue
-        flap_count = _flap_count(designed)
-        if request.controller is not None:  # the file, its matching and its speed
-            notes.extend(n for n in designed.notes if n not in notes)
-        gammas.append(designed.active_gamma)
-        check_cancel(cancel)
-        phases.report(f"speed {i}", each, each + margin_cost, f"margins at {speed:g} m/s")
-        clock = time.perf_counter()
-        found = _margins(session, request, designed)
-        margins_s += time.perf_counter() - clock
-        margins.append(found if found.stable else None)
-        note = pade_note(session, speed, found.delay.omega)
-        if note is not None:
-            notes.append(note)
-        notes.extend(f"{speed:g} m/s: {note}" for note in (*found.delay.notes, *found.disk.notes))
+    check_cancel(cancel)
+    phases.report("speed 0", 0, 1, f"{request.title} at {values[0]:g} m/s")
+    calls = [(session, request, speed) for speed in values]
+    with DesignPool(workers) as pool:
+        found = pool.in_order(_at_speed, calls, cancel)
+        for i, (speed, at) in enumerate(zip(values, found, strict=True)):
+            phases.report(f"speed {i}", 1, 1, f"margins at {speed:g} m/s")
+            design_s += at.design_s
+            margins_s += at.margins_s
+            # a controller file's notes (its matching, its speed) once, not per speed
+            notes.extend(n for n in at.design_notes if n not in notes)
+            notes.extend(at.notes)
+            gammas.append(at.gamma)
+            margins.append(at.found if at.found is not None and at.found.stable else None)
+            if at.flaps is not None:
+                flap_count = at.flaps
     phases.finish(f"margins at {len(values)} speeds")
     actuator = session.actuator
     return MarginsResult(

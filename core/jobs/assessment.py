@@ -16,7 +16,7 @@ from __future__ import annotations
 import threading
 from dataclasses import dataclass
 
-from core.jobs.control import ControllerChoices, design_arguments, given_of
+from core.jobs.control import ControllerChoices, design_arguments, given_of, workers_option
 from core.jobs.request import option
 from core.progress import Progress
 from core.session import Session, Spec
@@ -28,6 +28,7 @@ class MarginsRequest(ControllerChoices):
 
     design: str | None = option(key="control.design", doc="controller design")
     speeds: str | None = option(key="control.speeds", doc="wind speeds")
+    workers: int | None = workers_option()
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -54,6 +55,7 @@ def margins(
         s,
         speeds=s.control.speeds.values(),
         controller=given_of(resolved),
+        workers=resolved.options["workers"],
         progress=progress,
         cancel=cancel,
         **design_arguments(s, s.control.design, request),

@@ -185,3 +185,19 @@ def test_a_schedule_does_not_depend_on_the_workers(given):
         np.testing.assert_array_equal(a.H, b.H)
     assert len(made[1].checks) >= 2 * session.control.schedule.checks
     assert multiprocessing.active_children() == []
+
+
+def test_margins_do_not_depend_on_the_workers(small):
+    from core.control.assessment import run_margins
+
+    speeds = [50.0, 56.0, 62.0, 70.0]
+    found = {
+        w: run_margins(small, design="fe", flaps=3, speeds=speeds, workers=w).to_dict()
+        for w in (1, 2)
+    }
+    for data in found.values():
+        data.pop("timings")
+    assert found[1] == found[2]
+    assert found[1]["delay_unbounded"][0] and found[1]["delay_margin_s"][1] > 0
+    assert all(d is not None for d in found[1]["disk_margin"])
+    assert multiprocessing.active_children() == []
