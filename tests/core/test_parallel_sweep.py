@@ -162,9 +162,8 @@ def test_in_order_with_one_worker_runs_each_call_when_the_last_is_taken():
 @pytest.mark.parametrize("given", [None, [60.0, 68.0, 76.0]])
 def test_a_schedule_does_not_depend_on_the_workers(given):
     # refine_gamma 1.0 makes some checks fail, so that the refinement splits intervals
-    session = load_session(
-        "great-belt", ["analysis.aero_modes=4", "control.schedule.refine_gamma=1.0"]
-    )[0]
+    overrides = ["control.schedule.refine_gamma=1.0", "control.schedule.max_designs=9"]
+    session = load_session("great-belt", ["analysis.aero_modes=4", *overrides])[0]
     lines: dict[int, list[str]] = {1: [], 2: []}
     made = {
         w: design_schedule(
@@ -184,6 +183,8 @@ def test_a_schedule_does_not_depend_on_the_workers(given):
         np.testing.assert_array_equal(a.F, b.F)
         np.testing.assert_array_equal(a.H, b.H)
     assert len(made[1].checks) >= 2 * session.control.schedule.checks
+    if given is None:  # the refinement split intervals (up to max_designs)
+        assert len(made[1].gains) == 9
     assert multiprocessing.active_children() == []
 
 
