@@ -212,10 +212,11 @@ def envelope_words(data: dict) -> list[str]:
 
 
 def search_words(data: dict) -> str:
-    """How the speeds were chosen: ``""`` when every grid speed was assessed."""
+    """How the speeds were chosen by the search: ``""`` for a full grid (``--full-grid``)
+    or a grid of one speed, where there was nothing to choose."""
     grid, speeds = _numbers(_list(data, "grid")), _numbers(_list(data, "speeds"))
     resolution = _number(data.get("resolution"))
-    if data.get("method") != "bisection" or not grid:
+    if data.get("method") != "bisection" or len(grid) < 2:
         return ""
     on_grid = [u for u in speeds if u in grid]
     between = len(speeds) - len(on_grid)

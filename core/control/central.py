@@ -5,7 +5,7 @@ positive feedback ``u = K y``) is ``|| [K; I] (I - P K)^-1 [P I] ||_inf``,
 the norm of a system with the plant's and the controller's states: 2n for
 the central controller of an n-state plant, where SLICOT AB13DD costs about
 0.37 s at n = 144.  For the central controller the same number comes from a
-system of n states (0.06 s), by two exact steps
+system of n states (0.06-0.08 s with its stability check), by two exact steps
 (``docs/method-control.md`` section 4):
 
 1. ``[P I] = M~^-1 [N~ M~]`` with the normalised left coprime factors,

@@ -46,11 +46,9 @@ from pathlib import Path
 from typing import Any
 
 import control as ct
-import numpy as np
 import scipy.linalg as sla
 from numpy.typing import NDArray
 
-from core.control.central import central_index
 from core.control.controller_file import (
     EXPORT_KINDS,
     EXPORT_SUFFIXES,
@@ -58,9 +56,14 @@ from core.control.controller_file import (
     export_name,
 )
 from core.control.coprime import Synthesis, gamma_min, ncf_synthesis
+from core.control.indices import (
+    central_synthesis,
+    index_of,
+    open_loop_index,
+    plant_index,
+)
 from core.control.reduction import ReductionReport, balanced_truncation
 from core.control.request import DesignRequest, design_request
-from core.control.robustness import robustness_index
 from core.control.systems import SystemData, SystemLike, as_abcd
 from core.errors import InputError, NumericalError, Problem
 from core.jsonsafe import finite_or_none as _finite
@@ -72,12 +75,6 @@ from core.session import Session
 
 #: Text stored with every exported controller.
 FEEDBACK = "positive: u = K y"
-
-
-def _zero_controller(plant: Plant) -> tuple[NDArray, ...]:
-    """``K = 0`` (no states) for a plant: the open loop's robustness index."""
-    m, p = plant.B.shape[1], plant.C.shape[0]
-    return np.zeros((0, 0)), np.zeros((0, p)), np.zeros((m, 0)), np.zeros((m, p))
 
 
 def _named(system: SystemLike, plant: Plant) -> ct.StateSpace:
@@ -146,6 +143,9 @@ class DesignedController(Result):
     controller_file : str or None
         The file the controller was read from instead of being designed
         (`core.control.controller_file.GivenController`), else ``None``.
+    central : Synthesis or None
+        The synthesis (with X and Z) when ``controller`` is the central
+        controller of ``plant`` itself, for `achieved_index`; not pickled.
     """
 
     speed: float
@@ -166,6 +166,7 @@ class DesignedController(Result):
     notes: tuple[str, ...] = ()
     timings: dict[str, float] = field(default_factory=dict)
     controller_file: str | None = None
+    central: Synthesis | None = field(default=None, repr=False, compare=False)
 
     @property
     def controller_order(self) -> int:
@@ -175,6 +176,7 @@ class DesignedController(Result):
     def __reduce__(self) -> tuple[Any, tuple[dict[str, Any]]]:
         """Pickled with its systems as `SystemData` (a design process sends it back)."""
         values = {f.name: getattr(self, f.name) for f in fields(self)}
+        values["central"] = None  # X and Z stay in the process that designed
         for key, value in values.items():
             if isinstance(value, ct.StateSpace):
                 values[key] = SystemData.of(value)
@@ -302,32 +304,14 @@ def _synthesise(plant: Plant, factor: float, cancel: threading.Event | None = No
         ) from exc
 
 
-def plant_index(
-    plant: Plant, controller: SystemLike, cancel: threading.Event | None = None
+def achieved_index(
+    designed: DesignedController, cancel: threading.Event | None = None
 ) -> float | None:
-    """Achieved robustness index of ``controller`` on ``plant``.
-
-    ``None`` when the loop is unstable or ill-posed (never inf).
-    """
-    return _finite(robustness_index(plant.to_statespace(), controller, cancel=cancel))
-
-
-def _achieved_index(plant, synthesis_plant, synthesis, request, controller, cancel):
-    """The full controller's index on ``plant``: on n states (`core.control.central`, the
-    same to about 1e-11, 6 times faster) for the central controller on the plant it was
-    synthesised on (``"fe"``, ``"section"``), else by `plant_index`."""
-    if synthesis is None or not synthesis.central or plant is not synthesis_plant:
-        return plant_index(plant, controller, cancel)
-    if request.design not in ("fe", "section"):
-        return plant_index(plant, controller, cancel)
-    A, B, C, D = plant.A, plant.B, plant.C, plant.D
-    gamma = central_index(A, B, C, D, synthesis.X, synthesis.Z, synthesis.gamma, cancel)
-    return _finite(gamma)
-
-
-def open_loop_index(plant: Plant, cancel: threading.Event | None = None) -> float | None:
-    """Robustness index with ``K = 0``: ``||[P I]||_inf``, ``None`` for an unstable plant."""
-    return plant_index(plant, _zero_controller(plant), cancel)
+    """The full controller's achieved index on its plant (``None``: not stabilised),
+    also for a design made with ``indices=False``: on n states when its synthesis is
+    kept (`DesignedController.central`; `core.control.central`, the same number to
+    about 1e-11, 5 times faster), else by `plant_index` on the loop's 2n states."""
+    return index_of(designed.plant, designed.central, designed.controller, cancel)
 
 
 def gamma_text(gamma: float | None) -> str:
@@ -482,10 +466,11 @@ def design_at(
     clock = time.perf_counter()
     gamma = gamma_reduced = open_loop = None
     g_min = synth_gmin if plant is synthesis_plant else None
+    central = central_synthesis(synthesis, plant, synthesis_plant, request.design)
     if not indices:
         notes.append(f"{speed:g} m/s: robustness indices not computed")
     else:
-        gamma = _achieved_index(plant, synthesis_plant, synthesis, request, made.full, cancel)
+        gamma = index_of(plant, central, made.full, cancel)
         if gamma is None:
             notes.append(
                 f"{speed:g} m/s: the controller does not stabilise the {plant.model} plant"
@@ -517,6 +502,7 @@ def design_at(
         notes=tuple(notes),
         timings=timings,
         controller_file=None if request.controller is None else request.controller.path,
+        central=central,
     )
 
 

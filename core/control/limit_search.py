@@ -23,7 +23,7 @@ back to every speed of the grid (then bisects the first failure's bracket).
 
 A bisection probe needs only the verdict, and for the full central
 controller of an ``fe`` design the synthesis gives it exactly without the
-costly achieved index (half of a design): the central controller at level
+achieved index (half of a design's cost): the central controller at level
 ``gamma_design`` achieves an index of at most ``gamma_design``, and no
 controller does better than ``gamma_min`` (Glover and McFarlane, 1989;
 ``docs/method-robust.md``).  So ``gamma_design <= target`` passes and
@@ -42,7 +42,7 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
-from core.control.design import design_at, plant_index
+from core.control.design import achieved_index, design_at
 from core.control.request import DesignRequest
 from core.errors import InputError, NumericalError, Problem
 from core.session import Session
@@ -118,7 +118,7 @@ def probe_design(
     ``measure`` asks for the achieved index (a grid speed, whose gamma is
     reported); otherwise the synthesis bounds decide where they can
     (`bound_applies`).  The index is the one `sweep_designs` reports: the
-    same functions on the same controller.  A module-level function of
+    same function (`achieved_index`) on the same controller.  A module-level function of
     picklable arguments, so that `core.control.pool.DesignPool` runs it in a
     worker; ``cancel`` (checked inside the design) only in this process, a
     worker's design is ended with its process.
@@ -138,7 +138,7 @@ def probe_design(
     ):
         gamma, by = None, "bound"
     else:
-        gamma, by = plant_index(designed.plant, designed.controller, cancel), "index"
+        gamma, by = achieved_index(designed, cancel), "index"
     if by == "bound":
         passes = g_design is not None and g_design <= target
     else:

@@ -2,7 +2,7 @@
 
 A robust design at one speed is a few dense eigenvalue and Riccati problems of
 100-300 states, too small for threads to help (`core.threads`) and heavy
-enough (about 0.8 s) that a process per core pays off at once.  `DesignPool`
+enough (0.15-0.2 s at 144 states) that a process per core pays off.  `DesignPool`
 runs module-level functions with picklable arguments in ``workers``
 processes, each limited to one BLAS thread, or in this process when
 ``workers`` is 1 (the same function, so the same numbers).
@@ -36,6 +36,17 @@ POLL_S = 0.05
 #: Environment variable that caps the default number of design processes (a shared
 #: machine, or a test suite that already runs in parallel).
 WORKERS_ENV = "FLAPTUI_WORKERS"
+
+
+class WorkerLost(NumericalError):
+    """A design process ended without an answer (out of memory, killed): not a
+    failed design, so a caller that goes on after a failed design must not."""
+
+    def __init__(self) -> None:
+        super().__init__(
+            "a design process ended without an answer (out of memory or killed); run "
+            "again with --workers 1 to design in this process"
+        )
 
 
 def default_workers() -> int:
@@ -111,7 +122,10 @@ class DesignPool:
         """``function(*args)`` in a worker, or here at once with one worker."""
         if self._executor is not None:
             with _children_allowed():  # the workers start on the first submit
-                return self._executor.submit(function, *args)
+                try:
+                    return self._executor.submit(function, *args)
+                except BrokenProcessPool as exc:  # a worker died since the last call
+                    raise WorkerLost() from exc
         future: cf.Future = cf.Future()
         try:
             future.set_result(function(*args))
@@ -158,7 +172,7 @@ class DesignPool:
             while queue:
                 while not queue[0].done():
                     self.completed([queue[0]], cancel)
-                yield queue.popleft().result()
+                yield _result(queue.popleft())
                 fill()
         finally:  # the caller stopped early (or failed): the calls not started are not run
             for future in queue:
@@ -170,7 +184,7 @@ class DesignPool:
         """Wait until at least one of ``futures`` is done; those that are.
 
         Raises `Cancelled` when ``cancel`` is set while waiting, and
-        `NumericalError` when a worker process died (out of memory, killed).
+        `WorkerLost` (a `NumericalError`) when a worker process died.
         """
         pending = set(futures)
         while True:
@@ -179,11 +193,16 @@ class DesignPool:
             if done:
                 for future in done:
                     if isinstance(future.exception(), BrokenProcessPool):
-                        raise NumericalError(
-                            "a design process ended without an answer (out of memory or "
-                            "killed); run again with --workers 1 to design in this process"
-                        )
+                        raise WorkerLost()
                 return done
 
 
-__all__ = ["WORKERS_ENV", "DesignPool", "default_workers"]
+def _result(future: cf.Future) -> Any:
+    """A finished future's result; `WorkerLost` for a worker that died."""
+    try:
+        return future.result()
+    except BrokenProcessPool as exc:
+        raise WorkerLost() from exc
+
+
+__all__ = ["WORKERS_ENV", "DesignPool", "WorkerLost", "default_workers"]

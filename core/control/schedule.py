@@ -45,7 +45,7 @@ from core.control.observer import (
     separation_spectra,
 )
 from core.control.open_loop import OpenLoopCritical, open_loop_critical
-from core.control.pool import DesignPool
+from core.control.pool import DesignPool, WorkerLost
 from core.control.request import design_request
 from core.control.robustness import stable_spectrum
 from core.errors import InputError, NumericalError, Problem
@@ -273,6 +273,8 @@ def _default_speeds(
     for speed in speeds:
         try:
             g = next(designs)
+        except WorkerLost:
+            raise  # not a failed design: the run cannot go on
         except NumericalError as exc:
             notes.append(f"{speed:g} m/s: no design ({exc}): the schedule ends below")
             break
@@ -558,6 +560,8 @@ def _refine(schedule, sched, gains_along, pointwise, tasks: _Tasks, notes):
                     tasks.total += sched.checks
                     prepare([(lo, mid), (mid, hi)])
                     continue  # check the two halves
+                except WorkerLost:
+                    raise
                 except NumericalError as exc:
                     stopped = f"there is no design at {middle:g} m/s ({exc})"
             why = "unstable" if bad.gamma is None else f"index {bad.gamma:.3g}"

@@ -458,11 +458,14 @@ def run_envelope(
     if values is None:
         first, last = schedule.speeds[0], schedule.speeds[-1]
         values = [round(float(u), 6) for u in np.linspace(first, last, DEFAULT_COUNT)]
-    notes = _range_notes(schedule, values)
     shared = _Shared(session, schedule)
     search = LimitSearch(values, math.nan, resolution, full_grid)  # the criteria decide
-    rows = _assess_speeds(shared, search, phases, notes, cancel)
+    said: list[str] = []
+    rows = _assess_speeds(shared, search, phases, said, cancel)
     assessed = sorted(rows)
+    notes = _range_notes(schedule, assessed) + said
+    if full_grid and resolution != RESOLUTION:
+        notes.append(f"resolution {resolution:g} m/s: not used with full_grid (no bisection)")
     criteria = {
         name: Criterion(limit, tuple(rows[u][name] for u in assessed))
         for name, limit in shared.limits.items()
@@ -471,7 +474,9 @@ def run_envelope(
     low, kind = _open_loop(schedule)
     timings.update(shared.clock)
     timings["total"] = time.perf_counter() - started
-    phases.finish(f"envelope over {len(values)} speeds: {verdict.limited_by}")
+    phases.finish(
+        f"envelope over {len(assessed)} speeds ({len(values)} in the grid): {verdict.limited_by}"
+    )
     return EnvelopeResult(
         speeds=assessed,
         criteria=criteria,
@@ -497,32 +502,47 @@ def _assess_speeds(
     cancel: threading.Event | None,
 ) -> dict[float, dict[str, Reading]]:
     """Every criterion at the speeds the search asks for (`core.control.limit_search`):
-    the grid's first failing speed bracketed, then bisected; ``{speed: readings}``."""
+    the lowest grid speed first, then the grid's first failing speed bracketed and
+    bisected; ``{speed: readings}``.  The speeds' notes join ``notes`` in speed order.
+
+    The lowest speed anchors the search: a failure there (the end design used
+    below the schedule's speeds, say) is the envelope's answer whatever the
+    speeds above do, and it gives the rising-margin check its first point.
+    """
     rows: dict[float, dict[str, Reading]] = {}
+    said: dict[float, list[str]] = {}
     per_speed = float(sh.steps[-1])
     total = per_speed * _expected_speeds(search)
+
+    def assess(speed: float) -> None:
+        check_cancel(cancel)
+        base = per_speed * len(rows)
+
+        def report(done: float, text: str) -> None:
+            # more speeds than expected (a fallback): the bar waits just below full
+            step = min(base + done, 0.99 * total)
+            phases.report("speeds", step, total, f"{speed:g} m/s: {text}")
+
+        said[speed] = []
+        rows[speed] = _assess(sh, speed, said[speed], report, cancel)
+        holds = all(r.ok for r in rows[speed].values())
+        searched = not (search.fallback or search.full_grid)
+        search.record(Probe(speed, holds, None, None, None, by="criteria"))
+        if speed in search.grid and searched:
+            # the search's own check sees a pass above a failure; the margins say more
+            why = _rising_margin(sh, search.grid, rows)
+            if why is None and search.fallback:
+                why = "every criterion holds at a speed above one where one fails"
+            if why is not None:
+                search.fall_back(why)
+                said[speed].append(f"{why}: every grid speed assessed")
+
+    assess(search.grid[0])
     while not search.done:
         for speed, _ in search.wanted():
-            check_cancel(cancel)
-            base = per_speed * len(rows)
-
-            def report(done: float, text: str, base=base, speed=speed) -> None:
-                # more speeds than expected (a fallback): the bar waits just below full
-                step = min(base + done, 0.99 * total)
-                phases.report("speeds", step, total, f"{speed:g} m/s: {text}")
-
-            rows[speed] = _assess(sh, speed, notes, report, cancel)
-            holds = all(r.ok for r in rows[speed].values())
-            searched = not search.fallback
-            search.record(Probe(speed, holds, None, None, None, by="criteria"))
-            if speed in search.grid and searched:
-                # the search's own check sees a pass above a failure; the margins say more
-                why = _rising_margin(sh, search.grid, rows)
-                if why is None and search.fallback:
-                    why = "every criterion holds at a speed above one where one fails"
-                if why is not None:
-                    search.fall_back(why)
-                    notes.append(f"{why}: every grid speed assessed")
+            assess(speed)
+    for speed in sorted(said):
+        notes.extend(n for n in said[speed] if n not in notes)
     return rows
 
 
@@ -553,7 +573,7 @@ def _expected_speeds(search: LimitSearch) -> int:
         return n
     step = max(b - a for a, b in itertools.pairwise(search.grid))
     inside = max(1, math.ceil(math.log2(max(step / search.resolution, 1.0))))
-    return min(n, math.ceil(math.log2(n + 1))) + inside
+    return min(n, 1 + math.ceil(math.log2(n))) + inside
 
 
 def _range_notes(schedule: ScheduledController, speeds: list[float]) -> list[str]:

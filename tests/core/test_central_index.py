@@ -84,13 +84,11 @@ def test_a_design_s_gamma_is_the_2n_state_norm(small, design, speed):
 def test_the_shortcut_is_not_used_where_it_does_not_hold(small, monkeypatch):
     """A diagonal design (synthesised on the section, measured on the bridge), the
     optimal controller (factor 1) and a reduced controller's index use the 2n norm."""
-    import core.control.design as design_module
+    import core.control.indices as indices
 
     used = []
-    real = design_module.central_index
-    monkeypatch.setattr(
-        design_module, "central_index", lambda *a, **k: used.append(1) or real(*a, **k)
-    )
+    real = indices.central_index
+    monkeypatch.setattr(indices, "central_index", lambda *a, **k: used.append(1) or real(*a, **k))
     design_at(small, design_request(small, design="diagonal", flaps=3), 50.0)
     design_at(small, design_request(small, design="fe", flaps=3, gamma_factor=1.0), 50.0)
     assert used == []

@@ -417,3 +417,38 @@ def test_the_search_options_are_checked(schedule):
     with pytest.raises(InputError) as caught:
         run_envelope(small(), schedule=schedule, speeds=SPEEDS, resolution=0.0)
     assert caught.value.paths == ["resolution"]
+
+
+def test_a_failure_at_the_lowest_speed_is_found_whatever_the_speeds_above(schedule, monkeypatch):
+    """The search assesses the lowest grid speed first: a failure there (the end design
+    used below the schedule's speeds) is the answer, as on the full grid."""
+    real = envelope_analysis._flaps
+
+    def failing_low(sh, loop, notes, cancel):
+        out = real(sh, loop, notes, cancel)
+        if loop.speed == SPEEDS[0]:
+            out["flap_angle"] = sh.limits["flap_angle"].judge(20.0)  # > 15 deg
+        return out
+
+    monkeypatch.setattr(envelope_analysis, "_flaps", failing_low)
+    session = small("envelope.failures=false")
+    found = run_envelope(session, schedule=schedule, speeds=SPEEDS)
+    grid = grid_envelope(session, schedule=schedule, speeds=SPEEDS)
+    assert grid.speed_limit is None and found.speed_limit is None
+    assert found.limited_by == grid.limited_by == "flap_angle"
+    assert found.speeds == [SPEEDS[0]]
+
+
+def test_the_full_grid_says_nothing_of_a_search(schedule, monkeypatch):
+    real = envelope_analysis._flaps
+    angle = {72.0: 14.0, 76.0: 1.0}  # a rising margin, as above
+
+    def dipping(sh, loop, notes, cancel):
+        out = real(sh, loop, notes, cancel)
+        if loop.speed in angle:
+            out["flap_angle"] = sh.limits["flap_angle"].judge(angle[loop.speed])
+        return out
+
+    monkeypatch.setattr(envelope_analysis, "_flaps", dipping)
+    grid = grid_envelope(small("envelope.failures=false"), schedule=schedule, speeds=SPEEDS)
+    assert not any("every grid speed assessed" in n for n in grid.notes)

@@ -9,6 +9,7 @@ notes, the progress lines and the exported files must not depend on the workers.
 from __future__ import annotations
 
 import multiprocessing
+import os
 import pickle
 import threading
 import time
@@ -19,7 +20,7 @@ import pytest
 from core.control import design as design_module
 from core.control import design_request
 from core.control.design import design_at
-from core.control.pool import DesignPool
+from core.control.pool import DesignPool, WorkerLost
 from core.control.schedule import design_schedule
 from core.control.sweep import robust_sweep
 from core.errors import Cancelled, NumericalError
@@ -201,4 +202,20 @@ def test_margins_do_not_depend_on_the_workers(small):
     assert found[1] == found[2]
     assert found[1]["delay_unbounded"][0] and found[1]["delay_margin_s"][1] > 0
     assert all(d is not None for d in found[1]["disk_margin"])
+    assert multiprocessing.active_children() == []
+
+
+def dies_at_one(x: int, cancel) -> int:
+    if x == 1:
+        os._exit(3)  # a worker killed (out of memory, say)
+    return x
+
+
+@pytest.mark.parametrize("slow", [False, True])
+def test_a_dead_worker_is_reported_as_such_whatever_the_timing(slow):
+    with pytest.raises(WorkerLost, match="--workers 1"), DesignPool(2) as pool:
+        for _ in pool.in_order(dies_at_one, [(0,), (1,), (2,), (3,)]):
+            if slow:
+                time.sleep(0.5)  # the worker is dead before the result is taken
+    assert issubclass(WorkerLost, NumericalError)
     assert multiprocessing.active_children() == []

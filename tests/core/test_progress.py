@@ -220,9 +220,10 @@ def test_cancel_stops_the_job_within_a_second(job, overrides, req):
 def test_cancel_stops_a_design_between_its_steps(monkeypatch, job, req):
     """Before, a design (1.4-2 s of CPU for the Great Belt bridge) ran to its end."""
     from core.control import design as design_module
+    from core.control import indices
 
     cancel = threading.Event()
-    plants, index = design_module._plants, design_module.robustness_index
+    plants, index = design_module._plants, indices.robustness_index
     norms: list[int] = []
 
     def cancelled_while_built(*args, **kwargs):
@@ -235,7 +236,8 @@ def test_cancel_stops_a_design_between_its_steps(monkeypatch, job, req):
         return index(*args, **kwargs)
 
     monkeypatch.setattr(design_module, "_plants", cancelled_while_built)
-    monkeypatch.setattr(design_module, "robustness_index", counted)
+    monkeypatch.setattr(indices, "robustness_index", counted)
+    monkeypatch.setattr(indices, "central_index", counted)
     with pytest.raises(Cancelled):
         run_job(job, session(*SMALL), req, cancel=cancel)
     assert norms == []  # stopped in the synthesis, before any index
