@@ -58,7 +58,7 @@ from slycot import ab13dd, sb02md, sb02od
 
 from core.control import coprime as cp
 from core.control import robustness as rb
-from core.control.central import central_index
+from core.control.central import central_index, central_loop
 from core.control.design import design_at
 from core.control.request import design_request
 from core.plant import build_plant
@@ -207,68 +207,15 @@ def after_design(P: Abcd, factor: float) -> tuple[float, float, float]:
     return found.gamma_min, found.gamma, index
 
 
-def proposed_riccati(A, B, C, D) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """`ncf_riccati` with balanced SB02MD and the same checks; also ``eig(A + B F)``."""
-    out, spectrum = [], None
-    for name, (a, G, q, _, _) in equations(A, B, C, D).items():
-        X, closed = sb02md_solve(a, G, q)
-        problem = cp._care_problem(a, G, q, X, closed)
-        if problem:
-            raise RuntimeError(f"{name}: {problem}")
-        out.append(0.5 * (X + X.T))
-        spectrum = closed if spectrum is None else spectrum
-    return out[0], out[1], spectrum
-
-
 # --------------------------------------------------------------------------
 # The achieved index of the central controller on n states
 # --------------------------------------------------------------------------
-
-
-def central_loop(A, B, C, D, X, Z, gamma) -> Abcd:
-    """n-state realisation of ``[K; I](I - P K)^-1 M~^-1`` for the central controller.
-
-    ``[P I] = M~^-1 [N~ M~]`` with ``[N~ M~]`` co-inner, so its H-infinity norm is
-    the robustness index.  In the coordinates ``(eps, xhat)`` of the loop (the
-    observer error against ``M~^-1``'s state, the controller's estimate) the
-    estimate ``xhat + T eps`` with ``T = gamma^2 (I + Z X)^-1`` is uncontrollable
-    (it solves ``T (A + Hb C) - (A + B F) T = H R^-1 C``, ``T (Hb - H) = H R^-1``);
-    what is left is ``eps' = (A + Hb C) eps + (Hb - H) R^1/2 v`` with
-    ``H = gamma^2 E^-1 Z C^T``, ``E = (1 - gamma^2) I + Z X``, ``Hb = (H - B D^T) R^-1``.
-    The loop's poles are those of ``A + B F`` (X is stabilising) and ``A + Hb C``.
-    """
-    n, m = B.shape
-    p = C.shape[0]
-    I = np.eye(n)
-    R, S = np.eye(p) + D @ D.T, np.eye(m) + D.T @ D
-    F = -np.linalg.solve(S, D.T @ C + B.T @ X)
-    ZX, ZCt = Z @ X, Z @ C.T
-    E = (1.0 - gamma**2) * I + ZX
-    Rinv = np.linalg.inv(R)
-    Hb = (gamma**2 * np.linalg.solve(E, ZCt) - B @ D.T) @ Rinv
-    T = gamma**2 * np.linalg.inv(I + ZX)
-    w, V = np.linalg.eigh(R)
-    R_half, R_mhalf = (V * np.sqrt(w)) @ V.T, (V / np.sqrt(w)) @ V.T
-    DtR = D.T @ Rinv  # = S^-1 D^T
-    return (
-        A + Hb @ C,
-        np.linalg.solve(E, (I + ZX) @ ZCt) @ Rinv @ R_half,
-        np.vstack([-F @ T - DtR @ C, Rinv @ C - (C + D @ F) @ T]),
-        np.vstack([-DtR @ R_half, R_mhalf]),
-    )
 
 
 def norm(system: Abcd, tol=1e-10, equil="S") -> float:
     A, B, C, D = system
     n, m = B.shape
     return float(ab13dd("C", "I", equil, "D", n, m, C.shape[0], A, np.eye(n), B, C, D, tol)[0])
-
-
-def proposed_index(A, B, C, D, X, Z, gamma, spectrum_bf) -> float:
-    """The index by `central_loop`: ``inf`` unless both separated spectra are stable."""
-    loop = central_loop(A, B, C, D, X, Z, gamma)
-    lam = np.concatenate([spectrum_bf, np.linalg.eigvals(loop[0])])
-    return norm(loop) if rb.stable_spectrum(lam) else float("inf")
 
 
 def controller_of(A, B, C, D, X, Z, gamma) -> Abcd:

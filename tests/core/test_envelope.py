@@ -393,17 +393,22 @@ def test_a_limit_at_the_end_of_the_grid_assesses_few_speeds(schedule):
     assert found.method == "bisection" and found.to_dict()["grid"] == speeds
 
 
-def test_a_rising_margin_falls_back_to_every_grid_speed(schedule, monkeypatch):
+def set_flap_angles(monkeypatch, angles: dict[float, float]) -> None:
+    """The flap-angle peak (deg) replaced at the speeds of ``angles``; elsewhere the
+    real one (a way to give the search a curve it must handle)."""
     real = envelope_analysis._flaps
-    angle = {72.0: 14.0, 76.0: 1.0}  # deg against the 15 deg limit: the margin rises
 
-    def dipping(sh, loop, notes, cancel):
+    def replaced(sh, loop, notes, cancel):
         out = real(sh, loop, notes, cancel)
-        if loop.speed in angle:
-            out["flap_angle"] = sh.limits["flap_angle"].judge(angle[loop.speed])
+        if loop.speed in angles:
+            out["flap_angle"] = sh.limits["flap_angle"].judge(angles[loop.speed])
         return out
 
-    monkeypatch.setattr(envelope_analysis, "_flaps", dipping)
+    monkeypatch.setattr(envelope_analysis, "_flaps", replaced)
+
+
+def test_a_rising_margin_falls_back_to_every_grid_speed(schedule, monkeypatch):
+    set_flap_angles(monkeypatch, {72.0: 14.0, 76.0: 1.0})  # against 15 deg: the margin rises
     session = small("envelope.failures=false")
     found = run_envelope(session, schedule=schedule, speeds=SPEEDS)
     grid = grid_envelope(session, schedule=schedule, speeds=SPEEDS)
@@ -422,15 +427,7 @@ def test_the_search_options_are_checked(schedule):
 def test_a_failure_at_the_lowest_speed_is_found_whatever_the_speeds_above(schedule, monkeypatch):
     """The search assesses the lowest grid speed first: a failure there (the end design
     used below the schedule's speeds) is the answer, as on the full grid."""
-    real = envelope_analysis._flaps
-
-    def failing_low(sh, loop, notes, cancel):
-        out = real(sh, loop, notes, cancel)
-        if loop.speed == SPEEDS[0]:
-            out["flap_angle"] = sh.limits["flap_angle"].judge(20.0)  # > 15 deg
-        return out
-
-    monkeypatch.setattr(envelope_analysis, "_flaps", failing_low)
+    set_flap_angles(monkeypatch, {SPEEDS[0]: 20.0})  # > 15 deg
     session = small("envelope.failures=false")
     found = run_envelope(session, schedule=schedule, speeds=SPEEDS)
     grid = grid_envelope(session, schedule=schedule, speeds=SPEEDS)
@@ -440,15 +437,6 @@ def test_a_failure_at_the_lowest_speed_is_found_whatever_the_speeds_above(schedu
 
 
 def test_the_full_grid_says_nothing_of_a_search(schedule, monkeypatch):
-    real = envelope_analysis._flaps
-    angle = {72.0: 14.0, 76.0: 1.0}  # a rising margin, as above
-
-    def dipping(sh, loop, notes, cancel):
-        out = real(sh, loop, notes, cancel)
-        if loop.speed in angle:
-            out["flap_angle"] = sh.limits["flap_angle"].judge(angle[loop.speed])
-        return out
-
-    monkeypatch.setattr(envelope_analysis, "_flaps", dipping)
+    set_flap_angles(monkeypatch, {72.0: 14.0, 76.0: 1.0})  # a rising margin, as above
     grid = grid_envelope(small("envelope.failures=false"), schedule=schedule, speeds=SPEEDS)
     assert not any("every grid speed assessed" in n for n in grid.notes)
