@@ -467,13 +467,20 @@ def _design_gains(
         raise NumericalError(f"fe plant at {speed:g} m/s: synthesis failed: {exc}") from exc
 
 
-def _task(what: str, subject: Any, arg: Any, pointwise: bool, cancel) -> Any:
-    """One piece of the refinement in a design process: ``"end"``, the achieved index of
-    design ``arg`` on model ``subject``; ``"check"``, schedule ``subject`` frozen at ``arg``."""
+def _call(function: Any, *args: Any) -> Any:
+    """``function(*args)`` in a design process: one `DesignPool.in_order` for the
+    refinement's two kinds of work (the cancel event comes last in ``args``)."""
+    return function(*args)
+
+
+def _end_index(model: PolynomialPlant, g: ObserverGains, cancel) -> float | None:
     check_cancel(cancel)
-    if what == "end":
-        return _achieved(subject, arg)
-    return _frozen(subject, arg, pointwise)
+    return _achieved(model, g)
+
+
+def _frozen_check(schedule: ScheduledController, speed: float, pointwise: bool, cancel):
+    check_cancel(cancel)
+    return _frozen(schedule, speed, pointwise)
 
 
 class _Tasks:
@@ -486,8 +493,9 @@ class _Tasks:
 
     def run(self, calls: list[tuple[Any, ...]]) -> list[Any]:
         out = []
-        for call, result in zip(calls, self.pool.in_order(_task, calls, self.cancel), strict=True):
-            if call[0] == "check":
+        done = self.pool.in_order(_call, calls, self.cancel)
+        for call, result in zip(calls, done, strict=True):
+            if call[0] is _frozen_check:
                 self.count += 1
                 at = min(self.count, self.total - 1)
                 self.phases.report("checks", at, self.total, f"frozen check at {call[2]:.4g} m/s")
@@ -513,11 +521,11 @@ def _refine(schedule, sched, gains_along, pointwise, tasks: _Tasks, notes):
         new_ends = sorted(
             {g.speed: g for pair in pairs for g in pair if g.speed not in ends}.items()
         )
-        calls: list[tuple[Any, ...]] = [("end", model, g, pointwise) for _, g in new_ends]
+        calls: list[tuple[Any, ...]] = [(_end_index, model, g) for _, g in new_ends]
         for lo, hi in pairs:
             current = ScheduledController(model, (lo, hi), factor, filter_s)
             calls += [
-                ("check", current, u, pointwise)
+                (_frozen_check, current, u, pointwise)
                 for u in _check_speeds(lo.speed, hi.speed, sched.checks)
             ]
         results = tasks.run(calls)

@@ -103,6 +103,13 @@ def given_of(resolved: Resolved) -> GivenController | None:
     return given_controller(options["controller"], options["feedback"])
 
 
+#: The controller's frequency responses and magnitude map against its design, in time
+#: (measured on the Great Belt at 48-192 plant states since issue 18's cheaper
+#: designs: 1.2-2.9 for fe, whose controller has the plant's states; 0.3-1.8 for the
+#: diagonal's few; 0.3-0.4 for the section's).
+RESPONSES = {"fe": 2.0, "diagonal": 0.8, "section": 0.4}
+
+
 def workers_option() -> Any:
     """The ``workers`` option of the commands that design at many speeds."""
     return option(
@@ -207,10 +214,8 @@ def controller(
     s = request.resolve(session).session
     speed = s.control.plant_speed
     design = s.control.design
-    # the responses and the map took half as long as the design (measured,
-    # Great Belt: 1.2 s after a 2.3 s fe design, 9 ms after a 24 ms section one)
     cost = design_cost(s, design)
-    phases = Phases(progress, [("design", cost), ("responses", cost / 2)])
+    phases = Phases(progress, [("design", cost), ("responses", cost * RESPONSES[design])])
     phases.report("design", 0, 1, f"{design} design at {speed:g} m/s")
     check_cancel(cancel)
     designed = design_controller(s, speed, cancel=cancel, **design_arguments(s, design, request))
