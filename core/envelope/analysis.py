@@ -391,11 +391,12 @@ def run_envelope(
         A scheduled controller designed with this session (its actuator
         checked), instead of designing one.
     resolution
-        The limit is searched, not swept: the grid of ``speeds`` brackets
-        the first speed where a criterion fails (about ``log2(n)`` speeds
-        assessed) and bisection resolves it to ``resolution`` m/s (at least
-        0.001).  Where the verdict is seen to hold again above a failure,
-        every grid speed is assessed (a note says so).
+        The limit is searched, not swept: the lowest grid speed first, then
+        the grid of ``speeds`` brackets the first speed where a criterion
+        fails (about ``log2(n)`` speeds assessed) and bisection resolves it
+        to ``resolution`` m/s (at least 0.001).  Where a criterion's margin
+        rises between assessed grid speeds (`MARGIN_RISE`), every grid speed
+        is assessed (a note says so).
     full_grid
         Assess every grid speed and nothing between (the limit on the grid).
     workers
@@ -433,8 +434,7 @@ def run_envelope(
     guess = len(sched.speeds) if sched.speeds else SCHEDULE_GUESS
     schedule_cost = OPEN_LOOP_COST + guess * GAINS_COST + (guess - 1) * sched.checks * CHECK_COST
     count = len(given) if given is not None else DEFAULT_COUNT
-    # the search assesses about log2(n) grid speeds and as many in the bracket
-    expected = count if full_grid else min(count, 2 * math.ceil(math.log2(count + 1)))
+    expected = _expected(count, full_grid)
     phases = Phases(
         progress,
         [
@@ -504,10 +504,8 @@ def _assess_speeds(
     """Every criterion at the speeds the search asks for (`core.control.limit_search`):
     the lowest grid speed first, then the grid's first failing speed bracketed and
     bisected; ``{speed: readings}``.  The speeds' notes join ``notes`` in speed order.
-
-    The lowest speed anchors the search: a failure there (the end design used
-    below the schedule's speeds, say) is the envelope's answer whatever the
-    speeds above do, and it gives the rising-margin check its first point.
+    A failure at the lowest speed (the end design used below the schedule's speeds)
+    is the answer whatever the speeds above do; it also anchors the margin check.
     """
     rows: dict[float, dict[str, Reading]] = {}
     said: dict[float, list[str]] = {}
@@ -566,14 +564,19 @@ def _rising_margin(
 
 
 def _expected_speeds(search: LimitSearch) -> int:
-    """The speeds a search assesses when the limit lies inside the grid: the grid's
-    bisection and the bracket's (every grid speed with ``full_grid``)."""
+    """The speeds a search assesses when the limit lies inside the grid (`_expected`)."""
     n = len(search.grid)
-    if search.full_grid or n < 2:
-        return n
-    step = max(b - a for a, b in itertools.pairwise(search.grid))
+    step = max((b - a for a, b in itertools.pairwise(search.grid)), default=0.0)
     inside = max(1, math.ceil(math.log2(max(step / search.resolution, 1.0))))
-    return min(n, 1 + math.ceil(math.log2(n))) + inside
+    return _expected(n, search.full_grid, inside)
+
+
+def _expected(count: int, full_grid: bool, bisections: int = 5) -> int:
+    """Speeds assessed on a grid of ``count``: every one with ``full_grid``, else the
+    lowest, the grid's bisection and ``bisections`` in the bracket (5: 2 m/s to 0.1)."""
+    if full_grid or count < 2:
+        return count
+    return min(count, 1 + math.ceil(math.log2(count))) + bisections
 
 
 def _range_notes(schedule: ScheduledController, speeds: list[float]) -> list[str]:
