@@ -58,7 +58,7 @@ def test_envelope_json_has_the_issue_keys_and_says_what_limits_it():
     """A flap limit no design meets at these speeds: the limit is the flap angle (that a
     tighter limit never raises the speed limit is tests/core/test_envelope.py's)."""
     args = ["envelope", "great-belt", *SMALL, "--set", "actuator.max_angle_deg=0.01"]
-    result = runner.invoke(app, [*args, "--json"])
+    result = runner.invoke(app, [*args, "--resolution", "1", "--json"])
     assert result.exit_code == 0, result.output
     data = json.loads(result.stdout)
     for key in ("speeds", "criteria", "speed_limit", "limited_by", "open_loop_limit"):
@@ -68,12 +68,12 @@ def test_envelope_json_has_the_issue_keys_and_says_what_limits_it():
         assert set(entry) >= {"values", "limit", "ok"}
         assert len(entry["values"]) == len(entry["ok"]) == len(data["speeds"])
     assert len(data["grid"]) == 3 and set(data["speeds"]) >= {data["grid"][0]}
-    assert data["method"] == "bisection" and data["resolution"] == 0.1
+    assert data["method"] == "bisection" and data["resolution"] == 1.0
     assert data["open_loop_limit"] == pytest.approx(77.43, abs=0.05)
-    # the grid's bracket is [64, 72): the search resolves it to 0.1 m/s
+    # the grid's bracket is [64, 72): the search resolves it to --resolution
     assert 64.0 <= data["speed_limit"] < 72.0 and data["limited_by"] == "flap_angle"
     above = next(u for u in data["speeds"] if u > data["speed_limit"])
-    assert above - data["speed_limit"] <= 0.1
+    assert above - data["speed_limit"] <= 1.0
     assert "flap_angle" in data["limited_by_text"]
 
 

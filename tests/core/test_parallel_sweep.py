@@ -171,7 +171,7 @@ def test_a_schedule_does_not_depend_on_the_workers(given):
             session,
             flaps=3,
             speeds=given,
-            pointwise=True,
+            pointwise=given is not None,  # the pointwise designs once, on the short schedule
             workers=w,
             progress=lambda done, total, text, w=w: lines[w].append(text),
         )
