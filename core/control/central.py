@@ -34,6 +34,7 @@ import threading
 
 import numpy as np
 
+from core.control.observer import central_gains, separation_spectra
 from core.control.robustness import hinf_norm, stable_spectrum
 from core.progress import check_cancel
 
@@ -64,30 +65,30 @@ def central_loop(
     (Ac, Bc, Cc, Dc)
         ``Ac = A + Hb C`` (n, n); p inputs, m + p outputs.
     """
-    return _central(A, B, C, D, X, Z, gamma)[1]
+    return _central(A, B, C, D, X, Z, gamma)[2]
 
 
-def _central(A, B, C, D, X, Z, gamma) -> tuple[np.ndarray, tuple[np.ndarray, ...]]:
-    """The state feedback ``F`` and `central_loop`'s system."""
-    n, m = B.shape
-    p = C.shape[0]
+def _central(A, B, C, D, X, Z, gamma) -> tuple[np.ndarray, np.ndarray, tuple[np.ndarray, ...]]:
+    """The observer form's ``F`` and ``H`` (`central_gains`) and `central_loop`'s system."""
+    n = A.shape[0]
     eye = np.eye(n)
-    R, S = np.eye(p) + D @ D.T, np.eye(m) + D.T @ D
-    F = -np.linalg.solve(S, D.T @ C + B.T @ X)
-    ZX, ZCt = Z @ X, Z @ C.T
-    E = (1.0 - gamma**2) * eye + ZX  # L^T: invertible above gamma_min
+    F, H = central_gains(B, C, D, X, Z, gamma)
+    R = np.eye(C.shape[0]) + D @ D.T
     R_inv = np.linalg.inv(R)
-    Hb = (gamma**2 * np.linalg.solve(E, ZCt) - B @ D.T) @ R_inv
+    Hb = (H - B @ D.T) @ R_inv
+    ZX = Z @ X
     T = gamma**2 * np.linalg.inv(eye + ZX)
     w, V = np.linalg.eigh(R)
     R_half, R_minus_half = (V * np.sqrt(w)) @ V.T, (V / np.sqrt(w)) @ V.T
     DtR = D.T @ R_inv
-    return F, (
+    loop = (
         A + Hb @ C,
-        np.linalg.solve(E, (eye + ZX) @ ZCt) @ R_inv @ R_half,
+        # (L^T)^-1 (I + Z X) Z C^T R^-1 R^1/2, as L^T and I + Z X commute
+        (eye + ZX) @ H @ R_inv @ R_half / gamma**2,
         np.vstack([-F @ T - DtR @ C, R_inv @ C - (C + D @ F) @ T]),
         np.vstack([-DtR @ R_half, R_minus_half]),
     )
+    return F, H, loop
 
 
 def central_index(
@@ -103,9 +104,8 @@ def central_index(
     """The achieved robustness index of the central controller at level ``gamma`` on
     its own plant (arguments as `central_loop`); ``math.inf`` when the loop is not
     stable (numerically)."""
-    F, loop = _central(A, B, C, D, X, Z, gamma)
-    poles = np.concatenate([np.linalg.eigvals(A + B @ F), np.linalg.eigvals(loop[0])])
-    if not stable_spectrum(poles):
+    F, H, loop = _central(A, B, C, D, X, Z, gamma)
+    if not stable_spectrum(separation_spectra(A, B, C, D, F, H)):
         return math.inf
     check_cancel(cancel)
     return hinf_norm(loop)

@@ -431,6 +431,13 @@ def _signal_names(plant: SystemLike, m: int, p: int) -> tuple[list[str], list[st
     return [f"u[{i}]" for i in range(m)], [f"y[{i}]" for i in range(p)]
 
 
+def state_feedback(B: np.ndarray, C: np.ndarray, D: np.ndarray, X: np.ndarray) -> np.ndarray:
+    """``F = -S^-1 (D^T C + B^T X)``, ``S = I + D^T D``: the central controller's state
+    feedback (m, n), from the control Riccati solution ``X``."""
+    S = np.eye(B.shape[1]) + D.T @ D
+    return -np.linalg.solve(S, D.T @ C + B.T @ X)
+
+
 def _descriptor_central(
     A: np.ndarray,
     B: np.ndarray,
@@ -451,9 +458,8 @@ def _descriptor_central(
         Bd = gamma^2 Z C^T,   Ck = B^T X,   Dk = -D^T
         F  = -S^-1 (D^T C + B^T X)
     """
-    n, m = B.shape
-    S = np.eye(m) + D.T @ D
-    F = -np.linalg.solve(S, D.T @ C + B.T @ X)
+    n = A.shape[0]
+    F = state_feedback(B, C, D, X)
     E = (1.0 - gamma**2) * np.eye(n) + Z @ X
     ZCt = Z @ C.T
     Ad = E @ (A + B @ F) + gamma**2 * ZCt @ (C + D @ F)

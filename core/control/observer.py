@@ -22,7 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from core.control.coprime import _gamma_min_xz, ncf_riccati
+from core.control.coprime import _gamma_min_xz, ncf_riccati, state_feedback
 
 
 @dataclass(frozen=True, eq=False)
@@ -57,12 +57,17 @@ def observer_gains(
     X, Z = ncf_riccati(A, B, C, D, cancel=cancel)
     g_min = _gamma_min_xz(X, Z)
     gamma = factor * g_min
-    n, m = B.shape
-    S = np.eye(m) + D.T @ D
-    F = -np.linalg.solve(S, D.T @ C + B.T @ X)
-    Lt = (1.0 - gamma**2) * np.eye(n) + Z @ X
-    H = np.linalg.solve(Lt, gamma**2 * (Z @ C.T))
+    F, H = central_gains(B, C, D, X, Z, gamma)
     return ObserverGains(float(speed), F, H, float(gamma), float(g_min))
+
+
+def central_gains(
+    B: NDArray, C: NDArray, D: NDArray, X: NDArray, Z: NDArray, gamma: float
+) -> tuple[NDArray, NDArray]:
+    """``(F, H)`` of the observer form at level ``gamma`` (> gamma_min) from the two
+    Riccati solutions: ``F = -S^-1 (D^T C + B^T X)``, ``H = gamma^2 (L^T)^-1 Z C^T``."""
+    Lt = (1.0 - gamma**2) * np.eye(X.shape[0]) + Z @ X
+    return state_feedback(B, C, D, X), np.linalg.solve(Lt, gamma**2 * (Z @ C.T))
 
 
 def observer_controller(
@@ -82,4 +87,10 @@ def separation_spectra(
     return np.concatenate([np.linalg.eigvals(A + B @ F), np.linalg.eigvals(observer)])
 
 
-__all__ = ["ObserverGains", "observer_controller", "observer_gains", "separation_spectra"]
+__all__ = [
+    "ObserverGains",
+    "central_gains",
+    "observer_controller",
+    "observer_gains",
+    "separation_spectra",
+]
