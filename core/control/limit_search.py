@@ -37,7 +37,6 @@ from __future__ import annotations
 import itertools
 import math
 import threading
-import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -77,6 +76,10 @@ class Probe:
     by : str
         ``"index"`` (measured), ``"bound"`` (decided by gamma_min or
         gamma_design) or ``"failed"`` (no synthesis: `note`).
+    note : str
+        Why a ``"failed"`` probe has no controller.
+    elements : tuple of dict
+        The flapped elements of the design (the layout reports them).
     """
 
     speed: float
@@ -87,7 +90,6 @@ class Probe:
     by: str
     note: str = ""
     elements: tuple[dict[str, Any], ...] = ()
-    seconds: float = 0.0
 
     def to_dict(self) -> dict[str, Any]:
         return {
@@ -123,7 +125,6 @@ def probe_design(
     worker; ``cancel`` (checked inside the design) only in this process, a
     worker's design is ended with its process.
     """
-    clock = time.perf_counter()
     bounded = bound_applies(request)
     try:
         designed = design_at(session, request, speed, indices=not bounded, cancel=cancel)
@@ -151,7 +152,6 @@ def probe_design(
         g_design,
         by,
         elements=elements,
-        seconds=round(time.perf_counter() - clock, 4),
     )
 
 
