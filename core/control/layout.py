@@ -6,7 +6,6 @@ robustness target (the reading rule of `limit_speed`).
 from __future__ import annotations
 
 import dataclasses
-import math
 import threading
 import time
 from collections.abc import Callable, Sequence
@@ -200,12 +199,12 @@ def layout_study(
     stop = max(values)
     searches = [LimitSearch(values, target, resolution, full_grid) for _ in requests]
     per_design = [design_cost(session, design, r.flaps.count) for r in requests]
-    guess = [_designs_guess(len(values), values, resolution, full_grid) for _ in requests]
+    budget = sum(s.expected() * c for s, c in zip(searches, per_design, strict=True))
     phases = Phases(
         progress,
         [
             ("open loop", open_loop_cost(session, "fe", len(open_loop_speeds(stop)))),
-            ("designs", sum(g * c for g, c in zip(guess, per_design, strict=True))),  # budget
+            ("designs", budget),
         ],
     )
     phases.report("open loop", 0, 1, "open-loop stability of the fe model")
@@ -261,7 +260,6 @@ def layout_study(
             pending = [r.flaps.count for k, r in enumerate(requests) if k not in rows]
             partial(result_so_far().to_dict() | {"pending": pending})
 
-    budget = sum(g * c for g, c in zip(guess, per_design, strict=True))
     spent = 0.0
 
     def designed(n: int, probe: Probe) -> None:
@@ -290,14 +288,6 @@ def _probe_words(request: DesignRequest, probe: Probe) -> str:
     if probe.by == "bound":
         return f"{head}: " + ("meets" if probe.passes else "misses") + " the target (bounds)"
     return f"{head}: no stabilising controller"
-
-
-def _designs_guess(count: int, grid: list[float], resolution: float, full_grid: bool) -> int:
-    """About how many designs a search takes (for the progress bar only)."""
-    if full_grid:
-        return count
-    width = (max(grid) - min(grid)) / max(1, count - 1)
-    return math.ceil(math.log2(count + 1)) + max(0, math.ceil(math.log2(width / resolution)))
 
 
 def _main_elements(session: Session) -> int:

@@ -331,6 +331,13 @@ class LimitSearch:
         below = [p.speed for p in self.probes if p.passes and p.speed < self._high]
         self._low = max([self.grid[low], *below])
 
+    def expected(self) -> int:
+        """About how many designs the search makes when the limit lies inside the
+        grid (`expected_designs`; for progress bars only)."""
+        step = max((b - a for a, b in itertools.pairwise(self.grid)), default=0.0)
+        bisections = max(1, math.ceil(math.log2(max(step / self.resolution, 1.0))))
+        return expected_designs(len(self.grid), self.full_grid, bisections)
+
     @property
     def designs(self) -> int:
         """Designs recorded so far (grid and bisection)."""
@@ -374,6 +381,15 @@ class LimitSearch:
     def evaluated(self) -> list[float]:
         """The grid speeds designed, in increasing order."""
         return [self.grid[i] for i in sorted(self.grid_probes)]
+
+
+def expected_designs(count: int, full_grid: bool, bisections: int = 5) -> int:
+    """Designs a search of a grid of ``count`` speeds makes when the limit lies inside it:
+    every speed with ``full_grid``, else the grid's bisection (``ceil(log2(count + 1))``)
+    and ``bisections`` in the bracket (5: a 2 m/s step to 0.1 m/s)."""
+    if full_grid or count < 2:
+        return count
+    return min(count, math.ceil(math.log2(count + 1))) + bisections
 
 
 def search_limits(
@@ -447,6 +463,7 @@ __all__ = [
     "LimitSearch",
     "Probe",
     "bound_applies",
+    "expected_designs",
     "limit_speed",
     "probe_design",
     "search_limits",

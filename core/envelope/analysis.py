@@ -56,7 +56,7 @@ from core.buffeting import BuffetingModel, closed_loop_flaps
 from core.control import closed_loop, size_scale
 from core.control.assessment import exact_delay_margins, pade_note
 from core.control.faults import fault_cases
-from core.control.limit_search import RESOLUTION, LimitSearch, Probe
+from core.control.limit_search import RESOLUTION, LimitSearch, Probe, expected_designs
 from core.control.nominal import loop_index
 from core.control.robustness import stable_spectrum
 from core.control.schedule import (
@@ -434,7 +434,7 @@ def run_envelope(
     guess = len(sched.speeds) if sched.speeds else SCHEDULE_GUESS
     schedule_cost = OPEN_LOOP_COST + guess * GAINS_COST + (guess - 1) * sched.checks * CHECK_COST
     count = len(given) if given is not None else DEFAULT_COUNT
-    expected = _expected(count, full_grid)
+    expected = _expected(expected_designs(count, full_grid), full_grid)
     phases = Phases(
         progress,
         [
@@ -510,7 +510,7 @@ def _assess_speeds(
     rows: dict[float, dict[str, Reading]] = {}
     said: dict[float, list[str]] = {}
     per_speed = float(sh.steps[-1])
-    total = per_speed * _expected_speeds(search)
+    total = per_speed * _expected(search.expected(), search.full_grid)
 
     def assess(speed: float) -> None:
         check_cancel(cancel)
@@ -563,20 +563,10 @@ def _rising_margin(
     return None
 
 
-def _expected_speeds(search: LimitSearch) -> int:
-    """The speeds a search assesses when the limit lies inside the grid (`_expected`)."""
-    n = len(search.grid)
-    step = max((b - a for a, b in itertools.pairwise(search.grid)), default=0.0)
-    inside = max(1, math.ceil(math.log2(max(step / search.resolution, 1.0))))
-    return _expected(n, search.full_grid, inside)
-
-
-def _expected(count: int, full_grid: bool, bisections: int = 5) -> int:
-    """Speeds assessed on a grid of ``count``: every one with ``full_grid``, else the
-    lowest, the grid's bisection and ``bisections`` in the bracket (5: 2 m/s to 0.1)."""
-    if full_grid or count < 2:
-        return count
-    return min(count, 1 + math.ceil(math.log2(count))) + bisections
+def _expected(designs: int, full_grid: bool) -> int:
+    """Speeds assessed: the search's `expected_designs`, and the lowest speed first
+    (a grid of one speed is only that one)."""
+    return designs if full_grid or designs < 2 else designs + 1
 
 
 def _range_notes(schedule: ScheduledController, speeds: list[float]) -> list[str]:
