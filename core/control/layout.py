@@ -242,10 +242,7 @@ def layout_study(
             coverage=round(request.flaps.count / n_main, 4),
             elements=elements,
             gamma=search.gamma(),
-            gamma_min=[
-                search.grid_probes[i].gamma_min if i in search.grid_probes else None
-                for i in range(len(values))
-            ],
+            gamma_min=search.gamma_min(),
             limit_speed=limit,
             limit_kind=kind,
             note=note,

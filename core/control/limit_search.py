@@ -373,10 +373,15 @@ class LimitSearch:
 
     def gamma(self) -> list[float | None]:
         """Gamma at each grid speed (``None`` where not computed: `evaluated`)."""
-        return [
-            self.grid_probes[i].gamma if i in self.grid_probes else None
-            for i in range(len(self.grid))
-        ]
+        return self._at_grid("gamma")
+
+    def gamma_min(self) -> list[float | None]:
+        """``gamma_min`` at each grid speed (``None`` where not computed)."""
+        return self._at_grid("gamma_min")
+
+    def _at_grid(self, name: str) -> list[float | None]:
+        probes = self.grid_probes
+        return [getattr(probes[i], name) if i in probes else None for i in range(len(self.grid))]
 
     def evaluated(self) -> list[float]:
         """The grid speeds designed, in increasing order."""

@@ -233,10 +233,7 @@ def _robust(
     measured = [search.grid_probes[i] for i in sorted(search.grid_probes)]
     record["speeds"] = speeds
     record["gamma"] = [finite_or_none(g) for g in search.gamma()]
-    record["gamma_min"] = [
-        finite_or_none(search.grid_probes[i].gamma_min) if i in search.grid_probes else None
-        for i in range(len(speeds))
-    ]
+    record["gamma_min"] = [finite_or_none(g) for g in search.gamma_min()]
     record["evaluated"] = search.evaluated()
     limit, kind, note = search.answer()
     record["target_speed"] = limit
